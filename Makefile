@@ -1,0 +1,37 @@
+# Two commands do everything on a fresh machine:
+#   make run    set up, build the sample project if missing, open the workbench on it
+#   make test   set up, run the whole test suite offscreen
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+SAMPLE ?= sample_data/astronaut
+
+.PHONY: run test bench setup system-deps lint clean
+
+run: setup
+	$(PY) -m workbench gui $(SAMPLE)
+
+test: setup
+	QT_QPA_PLATFORM=offscreen $(PY) -m pytest -q
+	$(VENV)/bin/lint-imports
+
+bench: setup
+	$(PY) -m bench
+
+setup: system-deps $(STAMP)
+
+system-deps:
+	@bash scripts/system_deps.sh
+
+$(STAMP): pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[test]'
+	@touch $(STAMP)
+
+lint: setup
+	$(VENV)/bin/lint-imports
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -1,0 +1,53 @@
+"""Model benchmarks: training shape + appearance on 1,000 frames, rendering at 256x256.
+
+Baselines measured in the same run: PCA by a full economy SVD (numpy) on the same data, and
+rendering through scikit-image's PiecewiseAffineTransform.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from bench._harness import report, time_call
+from core.align import Similarity
+from core.model import FaceModel
+from core.pca import PCA
+from core.examples import astronaut_face, perturbed_set
+
+
+def main() -> None:
+    image, shape, scheme = astronaut_face()
+    images, shapes = perturbed_set(image, shape, n=1000, seed=0)
+    runs = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        model = FaceModel.train(images, shapes, scheme=scheme, resolution=150.0)
+        runs.append(time.perf_counter() - t0)
+    samples = np.stack([model.appearance.sample(im, s) for im, s in zip(images[:1000], shapes)])
+    t0 = time.perf_counter()
+    np.linalg.svd(samples - samples.mean(0), full_matrices=False)
+    svd = time.perf_counter() - t0
+    pca_t = time_call(lambda: PCA.fit(samples, 0.95), runs=3, warmup=0)
+    common = {"frames": len(images), "n_points": int(shape.shape[0]),
+              "n_pixels": model.appearance.n_pixels, "shape_modes": model.shape.n_modes,
+              "appearance_modes": model.appearance.n_modes}
+    report("train_shape_appearance_1000", runs, unit="s", goal=5.0, **common)
+    report("appearance_pca_gram", pca_t, unit="s", baseline_numpy_svd_s=round(svd, 3),
+           speedup_vs_svd=round(svd / float(np.median(pca_t)), 2), **common)
+
+    # Render an instance at 256 x 256: the face scaled to fill most of the frame.
+    ref = model.reference_points
+    size = max(np.ptp(ref[:, 0]), np.ptp(ref[:, 1]))
+    centre = model.shape.mean_shape.mean(0)
+    pose = Similarity(model.reference.scale * 200 / size, 0.05, 128 - centre[0], 128 - centre[1])
+    rng = np.random.default_rng(1)
+    p = rng.normal(size=model.shape.n_modes) * model.shape.pca.sd
+    q = rng.normal(size=model.appearance.n_modes) * model.appearance.pca.sd
+    bg = np.zeros((256, 256, 3), np.uint8)
+    t = time_call(lambda: model.render(pose, p, q, background=bg), runs=200, warmup=5)
+    report("render_instance_256", t, unit="ms", goal=1.0, **common)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,151 @@
+"""Command-line subcommands of the core library (``workbench train``, ``workbench model``, ...).
+
+``build_parser()`` returns the argparse parser; the GUI package adds its own subcommands (``gui``)
+to it, so every subcommand is listed by ``workbench --help``. Errors print one line naming the
+file and the problem and exit with status 2; progress goes to stderr.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["build_parser", "run", "CommandError"]
+
+
+class CommandError(Exception):
+    """A user-facing error: printed as one line, exit status 2."""
+
+
+def _cmd_train(args) -> int:
+    from .dataset import load_annotated_folder
+    from .landmarks import get_scheme
+    from .model import FaceModel
+    from .progress import console_progress
+
+    scheme = get_scheme(args.scheme) if args.scheme else None
+    data = load_annotated_folder(args.source, scheme)
+    sv = args.shape_variance if args.shape_variance is not None else args.variance
+    av = args.appearance_variance if args.appearance_variance is not None else args.variance
+    progress = None if args.quiet else console_progress()
+    model = FaceModel.train(
+        data.images, data.shapes, scheme=data.scheme, shape_variance=sv, appearance_variance=av,
+        max_shape_modes=args.max_shape_modes, max_appearance_modes=args.max_appearance_modes,
+        resolution=args.resolution, names=data.names, progress=progress,
+        provenance={"source": str(Path(args.source).resolve()), "command": "workbench train"})
+    model.save(args.output)
+    summary = model.summary()
+    summary["output"] = str(args.output)
+    summary["skipped_unannotated"] = data.skipped
+    _print_summary(summary, args.json)
+    return 0
+
+
+def _print_summary(summary: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(summary, indent=1))
+        return
+    print(f"model: {summary.get('output', '')}")
+    print(f"scheme {summary['scheme']}, {summary['n_points']} points, {summary['n_triangles']} "
+          f"triangles, trained on {summary['n_frames']} frames")
+    for kind in ("shape", "appearance"):
+        ratios = np.asarray(summary[f"{kind}_explained"])
+        extra = f", {summary['n_pixels']} RGB pixels" if kind == "appearance" else ""
+        print(f"{kind}: {len(ratios)} modes, {ratios.sum():.1%} of the variance{extra}")
+        cum = np.cumsum(ratios)
+        for i, (r, c) in enumerate(zip(ratios, cum)):
+            print(f"  mode {i + 1:2d}  {r:7.2%}  (cumulative {c:7.2%})")
+
+
+def _cmd_model(args) -> int:
+    from .model import FaceModel
+
+    model = FaceModel.load(args.model)
+    summary = model.summary()
+    summary["output"] = str(args.model)
+    summary["metadata"] = {k: v for k, v in model.metadata.items() if k != "training_poses"}
+    _print_summary(summary, args.json)
+    return 0
+
+
+def _cmd_scheme(args) -> int:
+    from .landmarks import get_scheme
+
+    scheme = get_scheme(args.name)
+    if args.output:
+        scheme.save(args.output)
+        print(f"wrote {args.output}")
+    else:
+        print(json.dumps(scheme.to_dict(), indent=1))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="workbench",
+        description="Talking-face workbench: shape and appearance models, tracking and "
+                    "visual speech synthesis (Theobald et al. 2004).")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    t = sub.add_parser("train", help="train a shape + appearance model from annotated images")
+    t.add_argument("source", help="folder of images with .pts / .ljson / .csv files beside them")
+    t.add_argument("-o", "--output", required=True, help="model file to write (.npz)")
+    t.add_argument("--variance", type=float, default=0.95,
+                   help="variance fraction kept by both models (default 0.95)")
+    t.add_argument("--shape-variance", type=float, help="override --variance for shape")
+    t.add_argument("--appearance-variance", type=float, help="override --variance for appearance")
+    t.add_argument("--max-shape-modes", type=int)
+    t.add_argument("--max-appearance-modes", type=int)
+    t.add_argument("--scheme", help="ibug68, mouth38 or a scheme .json (default: by point count)")
+    t.add_argument("--resolution", type=float,
+                   help="base-shape width in pixels for the appearance (default: native)")
+    t.add_argument("--json", action="store_true", help="print the summary as JSON")
+    t.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    t.set_defaults(func=_cmd_train)
+    m = sub.add_parser("model", help="print a model file's summary")
+    m.add_argument("model")
+    m.add_argument("--json", action="store_true")
+    m.set_defaults(func=_cmd_model)
+    s = sub.add_parser("scheme", help="print or export a landmark scheme as JSON")
+    s.add_argument("name", help="ibug68, mouth38 or a scheme .json")
+    s.add_argument("-o", "--output")
+    s.set_defaults(func=_cmd_scheme)
+    p.subcommands = sub  # so the GUI package can add its own (``gui``)
+    return p
+
+
+def run(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
+    """Parse and dispatch; user errors become one line on stderr and exit status 2."""
+    from .dataset import DatasetError
+    from .formats import LandmarkFormatError
+    from .landmarks import SchemeError
+    from .model import ModelError
+    from .model_io import ModelFormatError
+    from .progress import Cancelled
+
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    try:
+        return int(args.func(args) or 0)
+    except (CommandError, DatasetError, LandmarkFormatError, SchemeError, ModelError,
+            ModelFormatError, FileNotFoundError, PermissionError) as exc:
+        print(f"workbench {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except Cancelled:
+        print(f"workbench {args.command}: cancelled", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print(f"workbench {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run(build_parser(), argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,116 @@
+"""Annotated image folders: images with landmark files beside them.
+
+A folder holds images (``.png``, ``.jpg``, ...) and, for each annotated one, a landmark file with
+the same stem (``frame001.png`` + ``frame001.pts`` / ``.ljson`` / ``.csv``). Images without a
+landmark file are skipped; landmark files without an image are an error naming the file.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .formats import LandmarkFormatError, read_landmarks
+from .landmarks import Scheme, scheme_for_point_count
+
+__all__ = ["AnnotatedSet", "DatasetError", "load_annotated_folder", "read_image", "IMAGE_EXTENSIONS"]
+
+IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+LANDMARK_SUFFIXES = (".pts", ".ljson", ".json", ".csv")
+
+
+class DatasetError(ValueError):
+    """An annotated folder cannot be used (message names the file and the problem)."""
+
+
+def read_image(path: str | Path) -> np.ndarray:
+    """Read an image file as (H, W, 3) uint8 RGB; a clear error if it cannot be decoded."""
+    path = Path(path)
+    data = np.fromfile(str(path), dtype=np.uint8) if path.exists() else None
+    if data is None:
+        raise DatasetError(f"{path}: no such image file")
+    img = cv2.imdecode(data, cv2.IMREAD_COLOR)
+    if img is None:
+        raise DatasetError(f"{path}: not a readable image")
+    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+
+
+@dataclass
+class AnnotatedSet:
+    """Images and their landmarks.
+
+    Attributes
+    ----------
+    images : list of (H, W, 3) uint8 RGB.
+    shapes : (n_images, n_points, 2) float, x then y, 0-based pixels.
+    names : image file names.
+    scheme : the scheme the shapes follow.
+    """
+
+    images: list
+    shapes: np.ndarray
+    names: list[str]
+    scheme: Scheme
+    skipped: list[str] = field(default_factory=list)
+
+
+def _landmark_file(image: Path) -> Path | None:
+    for suf in LANDMARK_SUFFIXES:
+        cand = image.with_suffix(suf)
+        if cand.exists():
+            return cand
+    return None
+
+
+def load_annotated_folder(folder: str | Path, scheme: Scheme | None = None) -> AnnotatedSet:
+    """Load every annotated image of ``folder``.
+
+    Parameters
+    ----------
+    scheme : the scheme to train; ``None`` picks the built-in scheme matching the point count.
+        A subset scheme (``mouth38``) accepts annotations of its source scheme (``ibug68``) and
+        converts them.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise DatasetError(f"{folder}: not a folder of annotated images")
+    images, shapes, names, skipped = [], [], [], []
+    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS)
+    stems = {p.stem for p in files}
+    for lm in sorted(p for p in folder.iterdir() if p.suffix.lower() in (".pts", ".ljson")):
+        if lm.stem not in stems:
+            raise DatasetError(f"{lm}: landmark file has no image beside it")
+    for img_path in files:
+        lm_path = _landmark_file(img_path)
+        if lm_path is None:
+            skipped.append(img_path.name)
+            continue
+        try:
+            pts = read_landmarks(lm_path)
+        except LandmarkFormatError as exc:
+            raise DatasetError(str(exc)) from None
+        if scheme is None:
+            scheme = scheme_for_point_count(len(pts))
+            if scheme is None:
+                raise DatasetError(f"{lm_path}: {len(pts)} points match no built-in scheme; "
+                                   "give --scheme FILE.json")
+        if len(pts) != scheme.n_points:
+            src = scheme.source
+            if src is not None and len(pts) > max(src[1]):
+                pts = scheme.from_source(pts)
+            else:
+                raise DatasetError(f"{lm_path} has {len(pts)} points, the scheme "
+                                   f"{scheme.name!r} expects {scheme.n_points}")
+        img = read_image(img_path)
+        h, w = img.shape[:2]
+        if np.isfinite(pts).all() and ((pts < -0.5).any() or (pts[:, 0] > w - 0.5).any()
+                                       or (pts[:, 1] > h - 0.5).any()):
+            raise DatasetError(f"{lm_path}: landmarks lie outside the {w}x{h} image")
+        images.append(img)
+        shapes.append(pts)
+        names.append(img_path.name)
+    if not images:
+        raise DatasetError(f"{folder}: no image has a landmark file (.pts, .ljson or .csv) beside it")
+    return AnnotatedSet(images, np.stack(shapes), names, scheme, skipped)
