@@ -25,17 +25,18 @@ import subprocess
 import tempfile
 import threading
 import wave
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 
+from core.alignment import Segment, Word
 from core.phones import SILENCE, UnknownPhoneError, normalise
 
 __all__ = [
-    "FestivalError", "FestivalNotFoundError", "SegsFormatError", "Segment", "INSTALL_HINT",
-    "read_segs", "read_wav", "scheme_string", "synthesize", "synthesize_many",
+    "FestivalError", "FestivalNotFoundError", "SegsFormatError", "Segment", "Word", "INSTALL_HINT",
+    "read_segs", "read_words", "read_wav", "scheme_string", "synthesize", "synthesize_many",
     "festival_available", "check_festival",
 ]
 
@@ -66,36 +67,27 @@ class SegsFormatError(FestivalError, ValueError):
         super().__init__(f"malformed .segs file {where}: {problem}")
 
 
-@dataclass(frozen=True)
-class Segment:
-    """One phone with its time span.
-
-    Attributes
-    ----------
-    start, end : float
-        Seconds from the start of the utterance; ``start <= end``.
-    phone : str
-        The phone normalised onto :data:`core.phones.PHONES`.
-    label : str
-        The raw label (``"ax"``, ``"pau"``...); defaults to ``phone``.
-    """
-
-    start: float
-    end: float
-    phone: str
-    label: str = field(default="")
-
-    def __post_init__(self) -> None:
-        if not self.label:
-            object.__setattr__(self, "label", self.phone)
-
-    @property
-    def duration(self) -> float:
-        """``end - start`` in seconds."""
-        return self.end - self.start
-
-
 # ----------------------------------------------------------------------------- file formats
+_WORDS_SCM = ('(let ((wf (fopen "{0}" "w"))) (mapcar (lambda (w) (format wf "%f %f %s\\n" '
+              '(item.feat w "R:SylStructure.daughter1.daughter1.segment_start") '
+              '(item.feat w "R:SylStructure.daughtern.daughtern.segment_end") (item.name w))) '
+              "(utt.relation.items utt 'Word)) (fclose wf))")
+
+
+def read_words(path: str | os.PathLike) -> list[Word]:
+    """Word timings written by :func:`synthesize_many`: ``start end word`` per line (seconds)."""
+    words = []
+    for n, line in enumerate(Path(path).read_text(encoding="utf-8").splitlines(), 1):
+        parts = line.split(None, 2)
+        if not parts:
+            continue
+        try:
+            words.append(Word(float(parts[0]), float(parts[1]), parts[2].strip()))
+        except (ValueError, IndexError):
+            raise SegsFormatError(path, n, f"expected 'start end word', got {line!r}") from None
+    return words
+
+
 def read_segs(path: str | os.PathLike) -> list[Segment]:
     """Parse a Festival ``.segs`` file (header up to a ``#`` line, then ``end_time 100 phone``).
 
@@ -282,7 +274,8 @@ def synthesize_many(texts: Sequence[str], out_dir: str | os.PathLike, *,
                     voice: str = "kal_diphone", binary: str | os.PathLike | None = None,
                     progress: Callable[[int, int], None] | None = None,
                     keep_segs: bool = True, pad_to_audio: bool = True,
-                    timeout: float | None = None) -> list[tuple[Path, list[Segment]]]:
+                    timeout: float | None = None, stretch: Sequence[float] | None = None
+                    ) -> list[tuple[Path, list[Segment]]]:
     """Synthesise many sentences in ONE Festival process.
 
     Parameters
@@ -304,6 +297,10 @@ def synthesize_many(texts: Sequence[str], out_dir: str | os.PathLike, *,
         Extend each final ``SIL`` to the end of its wav (see the module docstring).
     timeout : float, optional
         Seconds for the whole run; default ``30 + 5 * len(texts)``.
+    stretch : sequence of float, optional
+        Festival's ``Duration_Stretch`` per text (1.0 = the voice's own rate; 1.2 is slower).
+        With ``keep_segs`` the word timings are kept too, as ``<stem>.words`` (see
+        :func:`read_words`).
 
     Returns
     -------
@@ -327,11 +324,17 @@ def synthesize_many(texts: Sequence[str], out_dir: str | os.PathLike, *,
     out.mkdir(parents=True, exist_ok=True)
     if n == 0:
         return []
+    if stretch is not None and (len(stretch) != n or not all(0.3 <= float(v) <= 3.0
+                                                              for v in stretch)):
+        raise ValueError(f"stretch needs one factor in [0.3, 3] per text, got {list(stretch)}")
     lines = [f"(voice_{voice})"]
     for i, t in enumerate(texts):
+        if stretch is not None:
+            lines.append(f"(Parameter.set 'Duration_Stretch {float(stretch[i]):.4f})")
         lines.append(f"(set! utt (utt.synth (Utterance Text {scheme_string(t)})))")
         lines.append(f"(utt.save.wave utt \"u{i:06d}.wav\" 'riff)")
         lines.append(f"(utt.save.segs utt \"u{i:06d}.segs\")")
+        lines.append(_WORDS_SCM.format(f"u{i:06d}.words"))
         lines.append(f'(format stderr "{_MARK}DONE %d\\n" {i})')
     done: list[str] = []
 
@@ -367,6 +370,7 @@ def synthesize_many(texts: Sequence[str], out_dir: str | os.PathLike, *,
             shutil.move(str(wav_tmp), str(wav_dst))
             if keep_segs:
                 shutil.move(str(segs_tmp), str(out / f"{stem}.segs"))
+                shutil.move(str(work / f"u{i:06d}.words"), str(out / f"{stem}.words"))
             results.append((wav_dst, segs))
     return results
 
