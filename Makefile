@@ -5,12 +5,15 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
-SAMPLE ?= sample_data/astronaut
+SAMPLE ?= sample_project
 
 .PHONY: run test bench setup system-deps lint clean
 
-run: setup
+run: setup $(SAMPLE)/project.json
 	$(PY) -m workbench gui $(SAMPLE)
+
+$(SAMPLE)/project.json:
+	$(PY) -m workbench sample $(SAMPLE)
 
 test: setup
 	QT_QPA_PLATFORM=offscreen $(PY) -m pytest -q

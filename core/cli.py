@@ -83,6 +83,44 @@ def _cmd_scheme(args) -> int:
     return 0
 
 
+def _cmd_sample(args) -> int:
+    from .contact import contact_sheet
+    from .progress import console_progress
+    from .sample import SampleError, build_sample
+
+    out = Path(args.directory)
+    existing = (out / "project.json").exists()
+    if existing and not args.contact_sheet:
+        raise CommandError(f"{out} already holds a sample project; choose a new folder")
+    if not existing:
+        try:
+            manifest = build_sample(out, seed=args.seed, limit=args.limit, workers=args.workers,
+                                    progress=None if args.quiet else console_progress())
+        except SampleError as exc:
+            raise CommandError(str(exc)) from None
+        talker = manifest["sources"][0]["sentences"]
+        summary = {"project": str(out), "seed": args.seed, "sentences": len(talker),
+                   "train": sum(s["split"] == "train" for s in talker),
+                   "held_out": sum(s["split"] == "test" for s in talker),
+                   "frames": sum(s["n_frames"] for s in talker),
+                   "audio_seconds": round(sum(s["duration"] for s in talker), 2),
+                   "annotated_frames": len(manifest["annotated"]),
+                   "build_seconds": manifest["build_seconds"],
+                   "size_mb": round(manifest["size_bytes"] / 2**20, 2)}
+    else:
+        summary = {"project": str(out)}
+    if args.contact_sheet:
+        summary["contact_sheet"] = str(args.contact_sheet)
+        summary["contact_tokens"] = contact_sheet(out, args.contact_sheet)
+    if args.json:
+        print(json.dumps(summary, indent=1))
+    else:
+        for k, v in summary.items():
+            if k != "contact_tokens":
+                print(f"{k}: {v}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="workbench",
@@ -112,6 +150,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("name", help="ibug68, mouth38 or a scheme .json")
     s.add_argument("-o", "--output")
     s.set_defaults(func=_cmd_scheme)
+    sp = sub.add_parser("sample", help="build the sample project: a synthetic talker with "
+                        "ground truth, Festival speech, phone alignments, and a real clip")
+    sp.add_argument("directory", help="new folder for the project")
+    sp.add_argument("--seed", type=int, default=0)
+    sp.add_argument("--limit", type=int, help="only this many sentences (quick builds)")
+    sp.add_argument("--workers", type=int, help="rendering processes (default: cores)")
+    sp.add_argument("--contact-sheet", metavar="PNG",
+                    help="also write a contact sheet of contrasting phones (works on an "
+                         "existing project too)")
+    sp.add_argument("--json", action="store_true")
+    sp.add_argument("-q", "--quiet", action="store_true")
+    sp.set_defaults(func=_cmd_sample)
     p.subcommands = sub  # so the GUI package can add its own (``gui``)
     return p
 
@@ -119,6 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
 def run(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
     """Parse and dispatch; user errors become one line on stderr and exit status 2."""
     from .dataset import DatasetError
+    from .festival import FestivalError
     from .formats import LandmarkFormatError
     from .landmarks import SchemeError
     from .model import ModelError
@@ -132,7 +183,7 @@ def run(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except (CommandError, DatasetError, LandmarkFormatError, SchemeError, ModelError,
-            ModelFormatError, FileNotFoundError, PermissionError) as exc:
+            ModelFormatError, FestivalError, FileNotFoundError, PermissionError) as exc:
         print(f"workbench {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except Cancelled:

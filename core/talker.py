@@ -16,7 +16,7 @@ import numpy as np
 
 from .align import Similarity
 from .articulation import CONTROLS
-from .mouth import draw_mouth_interior
+from .mouth import draw_mouth_interior, smooth_closed_curve
 from .warp import PiecewiseAffineWarp, triangulate
 
 __all__ = ["controls_to_shape", "SyntheticTalker", "head_motion", "inner_gap"]
@@ -63,6 +63,16 @@ def controls_to_shape(base: np.ndarray, controls: np.ndarray) -> np.ndarray:
     ref_l = _interp_y(s[_LOW_OUT, 0], low_in)
     s[_UP_OUT, 1] = ref_u + (s[_UP_OUT, 1] - ref_u) * thick
     s[_LOW_OUT, 1] = ref_l + (s[_LOW_OUT, 1] - ref_l) * thick
+    # rounding drops the smile's raised corners towards the lip mid-line and opens a round
+    # aperture: the inner lips part at the centre and their side points draw in
+    mid_y = 0.5 * (s[51, 1] + s[57, 1])
+    s[[48, 54, 60, 64], 1] += (mid_y - s[[48, 54, 60, 64], 1]) * 0.5 * rnd
+    s[[61, 63, 65, 67], 0] = cx + (s[[61, 63, 65, 67], 0] - cx) * (1 - 0.25 * rnd)
+    ap = 0.12 * W * rnd * np.array([0.9, 1.0, 0.9])
+    s[_UP_IN, 1] -= 0.4 * ap
+    s[_LOW_IN, 1] += 0.6 * ap
+    s[_UP_OUT, 1] -= np.interp(s[_UP_OUT, 0], s[_UP_IN, 0], 0.4 * ap)
+    s[_LOW_OUT, 1] += np.interp(s[_LOW_OUT, 0], s[_LOW_IN, 0], 0.6 * ap)
     # 2. jaw opening
     chin_drop, lip_drop = jaw * 0.30 * W, jaw * 0.36 * W
     w_jaw = np.clip(1.0 - np.abs(np.arange(17) - 8) / 8.0, 0, 1) ** 1.3
@@ -134,9 +144,16 @@ class SyntheticTalker:
         M[:, 2] += m
         canvas = cv2.warpAffine(photo, M, (fw + 2 * m, fh + 2 * m), flags=cv2.INTER_CUBIC,
                                 borderMode=cv2.BORDER_REFLECT)
-        self.canvas = canvas.astype(np.float32)
         self.margin = m
         self.rest = self.photo_to_frame.apply(lm)
+        # The photo's own mouth interior (her teeth) would be squashed into a bright line when
+        # the lips close: fill it from the surrounding lips; the drawn interior covers it open.
+        inside = np.zeros(canvas.shape[:2], np.uint8)
+        curve = smooth_closed_curve(self.rest[60:68] + m)
+        cv2.fillPoly(inside, [np.round(curve).astype(np.int32)], 255)
+        inside = cv2.dilate(inside, np.ones((3, 3), np.uint8))
+        canvas = cv2.inpaint(canvas, inside, 5, cv2.INPAINT_TELEA)
+        self.canvas = canvas.astype(np.float32)
         xs = np.linspace(-m, fw + m - 1, 7)
         ys = np.linspace(-m, fh + m - 1, 7)
         border = np.array([(x, y) for x in xs for y in (ys[0], ys[-1])]

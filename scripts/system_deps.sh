@@ -5,7 +5,7 @@
 set -euo pipefail
 PKGS=(
   # Qt offscreen / xcb basics
-  libgl1 libegl1 libxkbcommon0 libglib2.0-0 libfontconfig1 libfreetype6 libdbus-1-3
+  libgl1 libegl1 libxkbcommon0 libglib2.0-0 libfontconfig1 libfreetype6 libdbus-1-3 fonts-dejavu-core
   # QtMultimedia (audio preview)
   libva2 libva-drm2 libpulse0 libxrandr2 libxext6
   # speech: Festival with the kal diphone voice and the CMU lexicon

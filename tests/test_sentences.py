@@ -37,7 +37,7 @@ def test_default_path_is_in_the_repository():
 
 def test_at_least_60_sentences_split_50_and_rest(sentences, train, test_split):
     assert len(sentences) >= 60
-    assert TRAIN_COUNT == 50 and len(train) == 50 and len(test_split) == len(sentences) - 50
+    assert TRAIN_COUNT == 50 and len(train) == 50 and len(test_split) == len(sentences) - 50 == 10
     assert [s.index for s in sentences] == list(range(1, len(sentences) + 1))
     assert all(s.split == "train" for s in sentences[:50])
     assert all(s.split == "test" for s in sentences[50:])
@@ -73,7 +73,7 @@ def test_all_39_phones_in_train_and_common_phones_in_test(train, test_split):
     for p in ("ZH", "OY", "UH", "TH", "DH"):
         assert cov[p] >= 5, p
     held = phone_coverage(test_split)
-    assert sum(held[p] > 0 for p in SPEECH) >= 35
+    assert sum(held[p] > 0 for p in SPEECH) == 39
 
 
 def test_labials_in_many_contexts(train):

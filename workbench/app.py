@@ -143,8 +143,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self.resize(1100, 760)
         self.tabs = QtWidgets.QTabWidget()
         self.setCentralWidget(self.tabs)
+        frames = None if project is None else _annotated_folder(project)
         self.views: dict[str, QtWidgets.QWidget] = {
-            "Annotate": AnnotatePreview(project),
+            "Annotate": AnnotatePreview(frames),
             "Model": ModelPreview(project),
         }
         self.views.update({name: _pending(text) for name, text in PENDING.items()})
@@ -167,6 +168,11 @@ class MainWindow(QtWidgets.QMainWindow):
             self.grab().save(str(path))
             written.append(path)
         return written
+
+
+def _annotated_folder(project: Path) -> Path:
+    """A sample project keeps its hand-annotated frames in ``annotated/``."""
+    return project / "annotated" if (project / "project.json").exists() else project
 
 
 def run_gui(project: str | None, screenshot_dir: str | None = None) -> int:
