@@ -36,17 +36,23 @@ def main() -> None:
     report("appearance_pca_gram", pca_t, unit="s", baseline_numpy_svd_s=round(svd, 3),
            speedup_vs_svd=round(svd / float(np.median(pca_t)), 2), **common)
 
-    # Render an instance at 256 x 256: the face scaled to fill most of the frame.
-    ref = model.reference_points
-    size = max(np.ptp(ref[:, 0]), np.ptp(ref[:, 1]))
-    centre = model.shape.mean_shape.mean(0)
-    pose = Similarity(model.reference.scale * 200 / size, 0.05, 128 - centre[0], 128 - centre[1])
-    rng = np.random.default_rng(1)
-    p = rng.normal(size=model.shape.n_modes) * model.shape.pca.sd
-    q = rng.normal(size=model.appearance.n_modes) * model.appearance.pca.sd
-    bg = np.zeros((256, 256, 3), np.uint8)
-    t = time_call(lambda: model.render(pose, p, q, background=bg), runs=200, warmup=5)
-    report("render_instance_256", t, unit="ms", goal=1.0, **common)
+    # Render an instance at 256 x 256: the face scaled to fill most of the frame. The paper
+    # needs 15-30 appearance modes for 95% of the variance; this synthetic set needs more, so
+    # report both the paper-sized model (30 modes) and the full one.
+    small = FaceModel.train(images[:300], shapes[:300], scheme=scheme, resolution=150.0,
+                            max_appearance_modes=30)
+    for label, m in (("render_instance_256", small), ("render_instance_256_all_modes", model)):
+        ref = m.reference_points
+        size = max(np.ptp(ref[:, 0]), np.ptp(ref[:, 1]))
+        centre = m.shape.mean_shape.mean(0)
+        pose = Similarity(m.reference.scale * 200 / size, 0.05, 128 - centre[0], 128 - centre[1])
+        rng = np.random.default_rng(1)
+        p = rng.normal(size=m.shape.n_modes) * m.shape.pca.sd
+        q = rng.normal(size=m.appearance.n_modes) * m.appearance.pca.sd
+        bg = np.zeros((256, 256, 3), np.uint8)
+        t = time_call(lambda: m.render(pose, p, q, background=bg), runs=200, warmup=5)
+        report(label, t, unit="ms", goal=1.0, n_pixels=m.appearance.n_pixels,
+               shape_modes=m.shape.n_modes, appearance_modes=m.appearance.n_modes)
 
 
 if __name__ == "__main__":
