@@ -121,6 +121,40 @@ def _cmd_sample(args) -> int:
     return 0
 
 
+def _cmd_codebook(args) -> int:
+    from .alignment import AlignmentFormatError
+    from .codebook import CodebookError, build_codebook
+    from .export import VideoError
+    from .phones import UnknownPhoneError
+    from .progress import console_progress
+
+    project = Path(args.project)
+    out = project / "codebook.npz"
+    try:
+        cb = build_codebook(project, n_samples=args.samples, shape_weight=args.shape_weight,
+                            gamma=args.gamma, v_statistic=args.v_statistic,
+                            progress=None if args.quiet else console_progress())
+        cb.save(out)
+    except (CodebookError, AlignmentFormatError, UnknownPhoneError, VideoError) as exc:
+        raise CommandError(str(exc)) from None
+    summary, table = cb.summary(), cb.table(3)
+    if args.json:
+        print(json.dumps({"codebook": str(out), **summary, "table": table}, indent=1))
+        return 0
+    print(f"codebook: {out}")
+    print(f"{summary['sentences']} sentences ({summary['train']} train), {summary['frames']} "
+          f"frames, {summary['observations']} observations, {summary['phonemes']} phonemes; "
+          f"{summary['parameters']['shape']} shape + {summary['parameters']['appearance']} "
+          f"appearance parameters; gamma {cb.gamma:.4g}")
+    for note in cb.notes:
+        print(f"note: {note}")
+    print((f"{'phoneme':<12}" + "".join(f"{'rank ' + str(r):<19}" for r in (1, 2, 3))).rstrip())
+    for row in table:
+        cells = "".join(f"{c['phone']:<4} {c['ipa']:<4} {c['score']:.3f}    " for c in row["ranks"])
+        print(f"{row['phone']:<4} {row['ipa']:<7}{cells}".rstrip())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="workbench",
@@ -162,6 +196,21 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--json", action="store_true")
     sp.add_argument("-q", "--quiet", action="store_true")
     sp.set_defaults(func=_cmd_sample)
+    cb = sub.add_parser("codebook", help="build the synthesis codebook of a sample project "
+                        "(PROJECT/codebook.npz) and print the phoneme similarities (Table 1)")
+    cb.add_argument("project", help="sample project folder (with project.json)")
+    cb.add_argument("--samples", type=int, default=5,
+                    help="samples per phone sub-trajectory, N in Eq. 3 (default 5)")
+    cb.add_argument("--shape-weight", type=float, default=0.5,
+                    help="share of the parameter weights w given to shape (default 0.5)")
+    cb.add_argument("--gamma", type=float,
+                    help="gamma of Eq. 4 (default: ln 2 / median distance)")
+    cb.add_argument("--v-statistic", choices=("variance", "sd", "none"), default="variance",
+                    help="context weight v from the variance of the areas (the paper, "
+                         "default), their sd, or none (v = 1)")
+    cb.add_argument("--json", action="store_true")
+    cb.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    cb.set_defaults(func=_cmd_codebook)
     p.subcommands = sub  # so the GUI package can add its own (``gui``)
     return p
 

@@ -1,20 +1,18 @@
-"""The workbench main window.
-
-This first window previews an annotated image folder (frames with their landmarks drawn by the
-scheme's contours) and a trained model's mean face. Editing landmarks, the project store and the
-mode browser arrive with the GUI issue; tracking, the codebook and synthesis with theirs. Each
-view that is not there yet says so plainly.
+"""The workbench main window: views over one shared session, menus, recent projects,
+shortcuts with a cheat sheet, and offscreen screenshots of every view.
 """
 from __future__ import annotations
 
 import sys
+import traceback
 from pathlib import Path
 
-import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore, QtGui, QtWidgets
 
-from core.dataset import DatasetError, load_annotated_folder
+from workbench.frames import FrameLoader
+from workbench.session import Session
+from workbench.shortcuts import CheatSheet, ShortcutRegistry
 
 PENDING = {
     "Track": "Tracking video with the model (inverse-compositional AAM fitting), reviewing "
@@ -24,6 +22,7 @@ PENDING = {
     "Synthesis": "Unit-selection synthesis with audio preview and video export: arrives with "
                  "the synthesis issue.",
 }
+ORG, APP = "talking-face-workbench", "workbench"
 
 
 def _pending(text: str) -> QtWidgets.QWidget:
@@ -36,153 +35,238 @@ def _pending(text: str) -> QtWidgets.QWidget:
     return w
 
 
-class FrameView(pg.GraphicsLayoutWidget):
-    """An image in a ViewBox (zoom, pan) with landmarks and the scheme's contours over it."""
+def open_project_dir(path: str | Path):
+    """A store project for ``path``: an existing project, or a sample folder imported in place."""
+    from core.store import Project
 
-    def __init__(self, parent=None):
-        super().__init__(parent)
-        self.setBackground("k")
-        self.vb = self.addViewBox(lockAspect=True, invertY=True)
-        self.image = pg.ImageItem(axisOrder="row-major")
-        self.vb.addItem(self.image)
-        self.lines = pg.PlotCurveItem(pen=pg.mkPen((80, 220, 255), width=1.5), connect="pairs")
-        self.points = pg.ScatterPlotItem(size=6, pen=pg.mkPen("k"), brush=pg.mkBrush(255, 200, 0))
-        self.vb.addItem(self.lines)
-        self.vb.addItem(self.points)
-
-    def show_frame(self, image: np.ndarray, points: np.ndarray | None = None,
-                   edges: np.ndarray | None = None) -> None:
-        self.image.setImage(image, levels=(0, 255))
-        if points is None:
-            self.points.clear()
-            self.lines.clear()
-        else:
-            self.points.setData(points[:, 0], points[:, 1])
-            if edges is not None and len(edges):
-                seg = points[edges.ravel()]
-                self.lines.setData(seg[:, 0], seg[:, 1])
-        self.vb.autoRange(padding=0.02)
-
-
-class AnnotatePreview(QtWidgets.QWidget):
-    """Annotated frames of a folder, browsable; read-only until the annotation view lands."""
-
-    def __init__(self, folder: Path | None, parent=None):
-        super().__init__(parent)
-        lay = QtWidgets.QHBoxLayout(self)
-        self.list = QtWidgets.QListWidget()
-        self.list.setMaximumWidth(220)
-        self.view = FrameView()
-        right = QtWidgets.QVBoxLayout()
-        self.note = QtWidgets.QLabel(
-            "Preview only: placing, dragging and undoing landmarks arrives with the "
-            "annotation view (GUI issue).")
-        self.note.setWordWrap(True)
-        right.addWidget(self.view, 1)
-        right.addWidget(self.note)
-        lay.addWidget(self.list)
-        lay.addLayout(right, 1)
-        self.data = None
-        self.error = None
-        if folder is not None:
-            try:
-                self.data = load_annotated_folder(folder)
-            except DatasetError as exc:
-                self.error = str(exc)
-                self.note.setText(f"Cannot open {folder}: {exc}")
-        if self.data is not None:
-            for name in self.data.names:
-                self.list.addItem(name)
-            self.list.currentRowChanged.connect(self._show)
-            self.list.setCurrentRow(0)
-
-    def _show(self, row: int) -> None:
-        if self.data is None or row < 0:
-            return
-        self.view.show_frame(self.data.images[row], self.data.shapes[row], self.data.scheme.edges())
-
-
-class ModelPreview(QtWidgets.QWidget):
-    """The mean face of ``model.npz`` in the project folder, if there is one."""
-
-    def __init__(self, folder: Path | None, parent=None):
-        super().__init__(parent)
-        lay = QtWidgets.QVBoxLayout(self)
-        self.view = FrameView()
-        self.label = QtWidgets.QLabel()
-        self.label.setWordWrap(True)
-        lay.addWidget(self.view, 1)
-        lay.addWidget(self.label)
-        model_path = None if folder is None else folder / "model.npz"
-        if model_path is None or not model_path.exists():
-            self.label.setText("No model yet. Train one with <tt>workbench train FOLDER -o "
-                               "FOLDER/model.npz</tt>. The mode browser (sliders per mode, "
-                               "training in the background) arrives with the GUI issue.")
-            return
-        from core.model_io import ModelFormatError, load_model
-
-        try:
-            model = load_model(model_path)
-        except ModelFormatError as exc:
-            self.label.setText(f"Cannot load the model: {exc}")
-            return
-        pose = model.reference
-        img = model.render(pose, out_shape=model.appearance.warp.mask.shape)
-        edges = model.scheme.edges() if model.scheme is not None else None
-        self.view.show_frame(img, model.landmarks(pose), edges)
-        s = model.summary()
-        self.label.setText(f"Mean face of {model_path.name}: {s['shape_modes']} shape modes, "
-                           f"{s['appearance_modes']} appearance modes, {s['n_pixels']} pixels. "
-                           "The mode browser arrives with the GUI issue.")
+    path = Path(path)
+    if Project.is_project(path):
+        return Project.open(path)
+    if (path / "project.json").exists():
+        return Project.create_from_sample(path)
+    return Project.create(path)
 
 
 class MainWindow(QtWidgets.QMainWindow):
-    def __init__(self, project: Path | None = None):
+    def __init__(self, project=None):
         super().__init__()
-        self.setWindowTitle("Talking-face workbench" + (f" - {project}" if project else ""))
-        self.resize(1100, 760)
+        self.setWindowTitle("Talking-face workbench")
+        self.resize(1200, 800)
+        self.session = Session(self)
+        self.loader = FrameLoader(self)
+        self.shortcuts = ShortcutRegistry()
+        self.settings = QtCore.QSettings(ORG, APP)
         self.tabs = QtWidgets.QTabWidget()
         self.setCentralWidget(self.tabs)
-        frames = None if project is None else _annotated_folder(project)
+        from workbench.views.annotate import AnnotateView
+
         self.views: dict[str, QtWidgets.QWidget] = {
-            "Annotate": AnnotatePreview(frames),
-            "Model": ModelPreview(project),
-        }
+            "Annotate": AnnotateView(self.session, self.loader, self.shortcuts)}
+        self.views["Model"] = self._model_view()
         self.views.update({name: _pending(text) for name, text in PENDING.items()})
         for name, widget in self.views.items():
             self.tabs.addTab(widget, name)
-        status = "No project open" if project is None else f"Project folder: {project}"
-        self.statusBar().showMessage(status + "  |  early build: see each view for what is "
-                                              "not there yet")
-        quit_action = QtGui.QAction("&Quit", self, shortcut=QtGui.QKeySequence.StandardKey.Quit)
-        quit_action.triggered.connect(self.close)
-        self.menuBar().addMenu("&File").addAction(quit_action)
+        self.tabs.currentChanged.connect(self._on_tab)
+        self._menus()
+        self.session.status.connect(lambda m: self.statusBar().showMessage(m, 8000))
+        self.session.frameChanged.connect(self._update_title)
+        self.session.mediaChanged.connect(lambda _m: self._update_title())
+        self.statusBar().showMessage("Open a project with File > Open, or the sample project")
+        self._on_tab(0)
+        if project is not None:
+            self.open_project(project)
 
+    def _model_view(self) -> QtWidgets.QWidget:
+        try:
+            from workbench.views.model_view import ModelView
+        except ImportError:
+            return _pending("The mode browser (train in the background, one slider per mode) "
+                            "arrives with the GUI issue.")
+        return ModelView(self.session)
+
+    # --- menus --------------------------------------------------------------------------
+    def _menus(self) -> None:
+        mb = self.menuBar()
+        f = mb.addMenu("&File")
+        self._action(f, "&Open project...", "Ctrl+O", self.open_dialog)
+        self.recent_menu = f.addMenu("Open &recent")
+        self._action(f, "Import &video...", "", self.import_video)
+        self._action(f, "Import image &folder...", "", self.import_folder)
+        f.addSeparator()
+        self._action(f, "&Close project", "Ctrl+W", self.session.close_project)
+        self._action(f, "&Quit", "Ctrl+Q", self.close)
+        e = mb.addMenu("&Edit")
+        undo = self.session.undo_stack.createUndoAction(self, "&Undo")
+        undo.setShortcut(QtGui.QKeySequence.StandardKey.Undo)
+        redo = self.session.undo_stack.createRedoAction(self, "&Redo")
+        redo.setShortcut(QtGui.QKeySequence("Ctrl+Shift+Z"))
+        e.addAction(undo)
+        e.addAction(redo)
+        self.addAction(undo)
+        self.addAction(redo)
+        self.shortcuts.note("All", "Ctrl+Z", "Undo")
+        self.shortcuts.note("All", "Ctrl+Shift+Z", "Redo")
+        v = mb.addMenu("&View")
+        for i, name in enumerate(self.views):
+            self._action(v, name, f"Ctrl+{i + 1}", lambda i=i: self.tabs.setCurrentIndex(i),
+                         register=f"Show the {name} view")
+        h = mb.addMenu("&Help")
+        self._action(h, "&Keyboard shortcuts...", "F1", self.show_cheat_sheet)
+        self._action(h, "&About", "", self._about)
+        self._refresh_recent()
+
+    def _action(self, menu, text, key, slot, register: str | None = None) -> QtGui.QAction:
+        a = menu.addAction(text)
+        if key:
+            a.setShortcut(QtGui.QKeySequence(key))
+            self.shortcuts.note("All", key, register or text.replace("&", "").rstrip("."))
+        a.triggered.connect(slot)
+        return a
+
+    def show_cheat_sheet(self) -> CheatSheet:
+        dlg = CheatSheet(self.shortcuts, self)
+        dlg.open()
+        self._cheat = dlg
+        return dlg
+
+    def _about(self) -> None:
+        QtWidgets.QMessageBox.about(self, "Talking-face workbench",
+                                    "Shape and appearance models for visual speech synthesis "
+                                    "(Theobald, Bangham, Matthews & Cawley 2004).")
+
+    def _on_tab(self, index: int) -> None:
+        for i, w in enumerate(self.views.values()):  # shortcuts of hidden views stay quiet
+            for a in w.actions():
+                a.setEnabled(i == index)
+
+    def _update_title(self, *_):
+        p, m = self.session.project, self.session.media
+        title = "Talking-face workbench"
+        if p is not None:
+            title += f" - {p.directory.name}"
+        if m is not None:
+            title += f" - {m.name} frame {self.session.frame + 1}/{m.n_frames}"
+        self.setWindowTitle(title)
+
+    # --- projects -----------------------------------------------------------------------
+    def open_dialog(self) -> None:
+        d = QtWidgets.QFileDialog.getExistingDirectory(self, "Open or create a project folder")
+        if d:
+            self.open_project(d)
+
+    def open_project(self, path) -> bool:
+        from core.store import StoreError
+
+        try:
+            project = open_project_dir(path) if not hasattr(path, "media") else path
+        except (StoreError, OSError, ValueError) as exc:
+            self._error(f"Cannot open {path}: {exc}")
+            return False
+        self.session.open_project(project)
+        recent = [str(project.directory)] + [r for r in self._recent() if r != str(project.directory)]
+        self.settings.setValue("recent", recent[:8])
+        self._refresh_recent()
+        self._update_title()
+        self.statusBar().showMessage(f"Opened {project.directory}", 5000)
+        return True
+
+    def _recent(self) -> list[str]:
+        v = self.settings.value("recent", [])
+        return [v] if isinstance(v, str) else list(v or [])
+
+    def _refresh_recent(self) -> None:
+        self.recent_menu.clear()
+        for r in self._recent():
+            self.recent_menu.addAction(r).triggered.connect(lambda _=False, r=r: self.open_project(r))
+
+    def import_video(self) -> None:
+        if self.session.project is None:
+            return self._error("Open a project first")
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Import video", "",
+                                                        "Video (*.mp4 *.mov *.avi *.mkv)")
+        if path:
+            self._import(lambda: self.session.project.add_video(path))
+
+    def import_folder(self) -> None:
+        if self.session.project is None:
+            return self._error("Open a project first")
+        d = QtWidgets.QFileDialog.getExistingDirectory(self, "Import image folder")
+        if d:
+            self._import(lambda: self.session.project.add_image_folder(d))
+
+    def _import(self, fn) -> None:
+        try:
+            media = fn()
+        except Exception as exc:  # noqa: BLE001 - the message names the file
+            return self._error(str(exc))
+        self.session.open_project(self.session.project)
+        self.session.set_media(media)
+
+    def _error(self, message: str) -> None:
+        box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Icon.Critical, "Workbench", message,
+                                    QtWidgets.QMessageBox.StandardButton.Ok, self)
+        box.open()
+        self.last_error = box
+        self.statusBar().showMessage(message, 10000)
+
+    def closeEvent(self, event) -> None:
+        self.loader.stop()
+        if self.session.project is not None:
+            self.session.project.close()
+        super().closeEvent(event)
+
+    # --- screenshots --------------------------------------------------------------------
     def screenshot(self, out_dir: Path) -> list[Path]:
         out_dir.mkdir(parents=True, exist_ok=True)
+        s = self.session
+        if s.media is not None and s.project is not None and not s.frame:
+            # show an annotated frame: the first of this media's, else of the first media with any
+            for m in [s.media] + [m for m in s.project.media() if m.id != s.media.id]:
+                marks = s.project.annotated_frames(m.id)
+                if len(marks):
+                    if m.id != s.media.id:
+                        s.set_media(m)
+                    s.set_frame(int(marks[0]))
+                    break
         written = []
         for i, name in enumerate(self.views):
             self.tabs.setCurrentIndex(i)
-            QtWidgets.QApplication.processEvents()
+            for _ in range(20):  # let the background frame loader deliver
+                QtWidgets.QApplication.processEvents()
+                QtCore.QThread.msleep(10)
+            view = self.views[name]
+            if hasattr(view, "fit_view"):
+                view.fit_view()
+                QtWidgets.QApplication.processEvents()
             path = out_dir / f"{name.lower()}.png"
             self.grab().save(str(path))
             written.append(path)
         return written
 
 
-def _annotated_folder(project: Path) -> Path:
-    """A sample project keeps its hand-annotated frames in ``annotated/``."""
-    return project / "annotated" if (project / "project.json").exists() else project
+def _excepthook(exc_type, exc, tb) -> None:
+    """Never a traceback in the GUI: log it and say what failed in a dialog."""
+    traceback.print_exception(exc_type, exc, tb)
+    app = QtWidgets.QApplication.instance()
+    if app is not None and not isinstance(exc, KeyboardInterrupt):
+        QtWidgets.QMessageBox.critical(None, "Workbench", f"{exc_type.__name__}: {exc}")
 
 
-def run_gui(project: str | None, screenshot_dir: str | None = None) -> int:
+def run_gui(project: str | None, screenshot_dir: str | None = None, frame: int | None = None) -> int:
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
+    app.setOrganizationName(ORG)
+    app.setApplicationName(APP)
     pg.setConfigOptions(antialias=True, imageAxisOrder="row-major")
     folder = Path(project) if project else None
     if folder is not None and not folder.exists():
         print(f"workbench gui: error: {folder}: no such project folder", file=sys.stderr)
         return 2
-    win = MainWindow(folder)
+    win = MainWindow()
+    if folder is not None and not win.open_project(folder):
+        print(f"workbench gui: error: cannot open {folder}", file=sys.stderr)
+        return 2
+    if frame is not None:
+        win.session.set_frame(frame)
     win.show()
     if screenshot_dir:
         QtWidgets.QApplication.processEvents()
@@ -190,4 +274,5 @@ def run_gui(project: str | None, screenshot_dir: str | None = None) -> int:
             print(p)
         win.close()
         return 0
+    sys.excepthook = _excepthook
     return app.exec()

@@ -12,13 +12,15 @@ from core.cli import build_parser, run
 def _cmd_gui(args) -> int:
     from .app import run_gui
 
-    return run_gui(args.project, screenshot_dir=args.screenshot)
+    return run_gui(args.project, screenshot_dir=args.screenshot, frame=args.frame)
 
 
 def make_parser():
     parser = build_parser()
     g = parser.subcommands.add_parser("gui", help="open the workbench window")
-    g.add_argument("project", nargs="?", help="a project: for now a folder of annotated images")
+    g.add_argument("project", nargs="?",
+                   help="a project folder (or a sample folder, imported on first open)")
+    g.add_argument("--frame", type=int, help="start at this frame (0-based)")
     g.add_argument("--screenshot", metavar="DIR",
                    help="render each view offscreen to DIR/<view>.png and exit")
     g.set_defaults(func=_cmd_gui)

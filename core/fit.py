@@ -1,0 +1,409 @@
+"""Inverse-compositional AAM fitting (Matthews & Baker 2004, "Active Appearance Models
+Revisited", IJCV 60(2)) of a :class:`core.model.FaceModel` to an image.
+
+The paper's tracker (Theobald et al. 2004, Sec. 3) maps every training frame into the model
+space with a gradient-descent AAM search; this is that search, in the fast
+inverse-compositional form. :class:`AAMFitter` precomputes everything in its constructor
+(menpofit style); :meth:`AAMFitter.fit` is then a few vectorised operations per iteration.
+
+Algorithms (``algorithm=``)
+---------------------------
+* ``"project-out"`` -- M&B Sec. 4.2 / 4.3: the appearance variation is projected out of the
+  steepest-descent images, so the Hessian is constant: ``dc = R (I(N(W(x; p); q)) - A0)``.
+* ``"simultaneous"`` -- simultaneous inverse compositional (Gross, Matthews & Baker 2005):
+  solves for the warp increment and the appearance increment together with the template
+  ``A0 + sum_i lambda_i A_i``; the appearance increment is eliminated by the Schur complement
+  and the Hessian is formed from precomputed quadratic forms in ``lambda`` (Papandreou &
+  Maragos 2008, "fast SIC"), so it stays exact but cheap.
+* ``"alternating"`` -- alternating inverse compositional in the spirit of Tzimiropoulos &
+  Pantic (menpofit ``AlternatingInverseCompositional``): each iteration first sets the
+  appearance to its least-squares optimum for the current warp, ``lambda = A (I(W) - A0)``,
+  then takes a Gauss-Newton warp step with that template held fixed.
+
+Warp update (M&B Sec. 4.1.3 and 4.2.3)
+--------------------------------------
+The warp is N o W: a similarity ``N(.; q)`` (reference pixels -> image pixels, kept as a 2x2
+matrix and a translation) after the piecewise-affine shape warp ``W(.; p)`` of the base mesh
+``s0`` to ``s0 + sum_i p_i s_i``. An iteration gives increments ``dc = (dq, dp)`` in the
+orthonormal (similarity + shape) basis ``Q``. The update composes ``N o W <- (N o W) o
+(N o W)(.; dc)^-1``: every base vertex ``s0_v`` is moved by the first-order inverse incremental
+warp to ``s0_v - (Q dc)_v`` (reference frame), then mapped through the *current* piecewise
+affine warp using the affine of each triangle around the vertex, averaged over those triangles
+(M&B Sec. 4.1.3). The new image vertices are projected back onto the basis: the similarity by
+least squares (exactly the projection onto ``s*_1..s*_4``) and the shape parameters by
+projection onto the orthonormal modes in the similarity-normalised frame, iterated to
+convergence (two or three passes). With fixed points that projection is weighted.
+
+User-fixed points (``fixed=``)
+------------------------------
+The fixed vertices are set to their positions in the starting shape and again after every
+update, before the projection, and the projection gives them a weight of ``1e6`` against 1
+for the free points, so the model shape passes through them whenever the (4 + k) degrees of
+freedom allow (a few points: to well under 0.1 px). ``FitResult.landmarks`` then has the fixed
+rows replaced by the given positions exactly; ``model.landmarks(result.pose, result.p)`` is
+the model shape itself.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from .align import Similarity
+from .fit_basis import LUMA, FitLevel, extend_outside, pyramid_images
+from .model import FaceModel
+from .warp import PiecewiseAffineWarp
+
+__all__ = ["AAMFitter", "FitResult", "fit_error", "ALGORITHMS"]
+
+ALGORITHMS = ("project-out", "simultaneous", "alternating")
+_FIX_WEIGHT = 1e6      # projection weight of a user-fixed vertex (free vertices: 1)
+_COARSE_EPS = 0.05     # px of the level's image: stop threshold of the coarser levels
+
+
+@dataclass
+class FitResult:
+    """Outcome of :meth:`AAMFitter.fit`.
+
+    Attributes
+    ----------
+    landmarks : (n_points, 2) float, image pixels, x then y (fixed points exactly as given).
+    pose : Similarity, model frame -> image (``FaceModel`` convention).
+    p : (k,) float, shape parameters of ``model.shape`` (modes the fitter did not use are 0).
+    q : (l,) float, parameters of the model's RGB appearance for the final shape
+        (``model.appearance.project``), comparable across frames and fitters.
+    errors : RMS appearance residual (grey levels, 0..255) of the image warped by the shape
+        each iteration started from, after its best fit in the fitter's appearance subspace;
+        coarse levels first, the last entry is at the final shape at the finest level
+        (``len(errors) == n_iters + 1``).
+    n_iters : iterations over all levels.
+    converged : the finest level stopped on a small update (max vertex movement < ``eps``
+        image px) before the iteration cap, without diverging.
+    level_iters : iterations per level, in fitting order (coarsest first).
+    """
+
+    landmarks: np.ndarray
+    pose: Similarity
+    p: np.ndarray
+    q: np.ndarray
+    errors: list[float] = field(default_factory=list)
+    n_iters: int = 0
+    converged: bool = False
+    level_iters: list[int] = field(default_factory=list)
+
+
+def fit_error(model: FaceModel, image: np.ndarray, landmarks: np.ndarray) -> float:
+    """RMS reconstruction error (grey levels 0..255, over pixels and RGB channels) of the
+    appearance of ``image`` (H, W[, 3]) under the image-frame shape ``landmarks`` (n, 2):
+    ``|a - A0 - A A^T (a - A0)| / sqrt(3 n_pix)``. A track-failure signal."""
+    app = model.appearance
+    v = app.sample(image, landmarks).astype(np.float64)
+    r = v - app.pca.reconstruct(app.pca.project(v))
+    return float(np.sqrt(np.mean(r * r)) * 255.0)
+
+
+def _features(image: np.ndarray, grey: bool) -> np.ndarray:
+    """(H, W) or (H, W, 3) float32 in grey levels 0..255 (float input is taken as [0, 1])."""
+    img = np.asarray(image)
+    scale = 255.0 if img.dtype.kind == "f" else 1.0
+    if img.ndim == 3 and img.shape[2] == 4:
+        img = img[:, :, :3]
+    img = np.ascontiguousarray(img, dtype=np.float32)
+    if scale != 1.0:
+        img = img * np.float32(scale)
+    if img.ndim == 2:
+        return img if grey else np.repeat(img[:, :, None], 3, axis=2)
+    if img.ndim != 3 or img.shape[2] != 3:
+        raise ValueError(f"expected a grey, RGB or RGBA image, got shape {np.shape(image)}")
+    return cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if grey else img
+
+
+def _procrustes(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares similarity src -> dst ((n, 2) each) as (M (2, 2), t (2,))."""
+    ms, md = src.mean(axis=0), dst.mean(axis=0)
+    zs = (src[:, 0] - ms[0]) + 1j * (src[:, 1] - ms[1])
+    zd = (dst[:, 0] - md[0]) + 1j * (dst[:, 1] - md[1])
+    c = np.vdot(zs, zd) / max(np.vdot(zs, zs).real, 1e-300)
+    M = np.array([[c.real, -c.imag], [c.imag, c.real]])
+    return M, md - M @ ms
+
+
+class AAMFitter:
+    """Inverse-compositional AAM fitter for a :class:`~core.model.FaceModel`.
+
+    Parameters
+    ----------
+    model : the face model (shape modes, RGB appearance, reference frame).
+    algorithm : "project-out" (default), "simultaneous" or "alternating" (module docstring).
+    n_levels : pyramid levels; level k fits in the reference frame scaled by ``0.5**k``
+        (appearance images reduced with ``cv2.resize`` INTER_AREA, warp and mask rebuilt at
+        that scale) against the image reduced likewise; coarse to fine.
+    greyscale : fit luminance (BT.601 weights on the RGB mean and modes, re-orthonormalised);
+        False fits the three RGB channels.
+    max_iters : iteration cap per level.
+    eps : stop when no vertex moves more than this many image pixels in an iteration (finest
+        level; coarser levels stop at ``max(eps, 0.05)`` px of their reduced image).
+    n_shape, n_appearance : how many of the model's shape / appearance modes to fit with
+        (default all).
+
+    Attributes
+    ----------
+    levels : list of :class:`core.fit_basis.FitLevel`, index k = level k (0 = finest).
+    """
+
+    def __init__(self, model: FaceModel, *, algorithm: str = "project-out", n_levels: int = 2,
+                 greyscale: bool = True, max_iters: int = 30, eps: float = 1e-3,
+                 n_shape: int | None = None, n_appearance: int | None = None,
+                 _update: str = "compose"):
+        if algorithm not in ALGORITHMS:
+            raise ValueError(f"algorithm must be one of {ALGORITHMS}, got {algorithm!r}")
+        if int(n_levels) < 1:
+            raise ValueError(f"n_levels must be at least 1, got {n_levels}")
+        if _update not in ("compose", "additive"):
+            raise ValueError(f"unknown update rule {_update!r}")
+        self.model, self.algorithm, self.n_levels = model, algorithm, int(n_levels)
+        self.greyscale, self.max_iters, self.eps = bool(greyscale), int(max_iters), float(eps)
+        self._update = _update
+        ks, ms = model.shape.n_modes, model.appearance.n_modes
+        self.n_shape = ks if n_shape is None else max(0, min(int(n_shape), ks))
+        self.n_appearance = ms if n_appearance is None else max(0, min(int(n_appearance), ms))
+        app = model.appearance
+        warp0: PiecewiseAffineWarp = app.warp
+        mask = warp0.mask
+        n_pix, m = warp0.n_pixels, self.n_appearance
+        mean = np.asarray(app.pca.mean, np.float64).reshape(n_pix, 3) * 255.0
+        comps = np.asarray(app.pca.components[:m], np.float64).reshape(m, n_pix, 3) * 255.0
+        if self.greyscale:
+            mean, comps = (mean @ LUMA)[:, None], (comps @ LUMA)[..., None]
+        C = mean.shape[-1]
+        mean_img = np.zeros(mask.shape + (C,), np.float32)
+        mean_img[mask] = mean
+        comp_img = np.zeros((m,) + mask.shape + (C,), np.float32)
+        comp_img[:, mask] = comps
+        mean_img, comp_img = extend_outside(mean_img, mask), extend_outside(comp_img, mask)
+        modes = model.shape.modes[: self.n_shape]
+        self.levels = [FitLevel(warp0, model.reference, modes, mean_img, comp_img, algorithm, 1.0)]
+        if self.n_levels > 1:
+            pad = 2 ** (self.n_levels - 1)
+            pyr = pyramid_images(mean_img, comp_img, mask, self.n_levels, pad)
+            mean_shape = model.shape.mean_shape
+            for k in range(1, self.n_levels):
+                f = 0.5 ** k
+                ref_k = Similarity(f, 0.0, (pad + 0.5) * f - 0.5,
+                                   (pad + 0.5) * f - 0.5).compose(model.reference)
+                mean_k, comp_k = pyr[k]
+                warp_k = PiecewiseAffineWarp(ref_k.apply(mean_shape), model.triangles,
+                                             mean_k.shape[:2])
+                self.levels.append(FitLevel(warp_k, ref_k, modes, mean_k, comp_k, algorithm, f))
+
+    # ------------------------------------------------------------------------------------------
+    def _initial_shape(self, initial) -> np.ndarray:
+        if isinstance(initial, tuple) and len(initial) == 2 and isinstance(initial[0], Similarity):
+            pose, p = initial
+            p = np.zeros(self.model.shape.n_modes) if p is None else np.asarray(p, float)
+            full = np.zeros(self.model.shape.n_modes)
+            full[: len(p)] = p[: len(full)]
+            return self.model.landmarks(pose, full)
+        S = np.array(initial, dtype=float)
+        if S.shape != (self.model.n_points, 2):
+            raise ValueError(f"initial shape must be ({self.model.n_points}, 2) or (pose, p); "
+                             f"got {S.shape}")
+        return S
+
+    def fit(self, image: np.ndarray, initial, *, fixed=None, max_iters: int | None = None
+            ) -> FitResult:
+        """Fit the model to ``image`` from ``initial``.
+
+        Parameters
+        ----------
+        image : (H, W, 3) uint8 RGB (grey / RGBA / float [0, 1] accepted).
+        initial : (n_points, 2) image-frame shape, or ``(pose, p)`` (Similarity model frame ->
+            image, shape parameters (<= k,) or None).
+        fixed : optional ``(mask (n_points,) bool, positions (n_points, 2) image px)``: points
+            the fit must honour (module docstring); only the masked rows of ``positions`` are
+            used.
+        max_iters : per-level iteration cap for this call (default the constructor's).
+
+        Returns
+        -------
+        FitResult. Never raises on a bad start: a diverging fit stops with ``converged=False``.
+        """
+        S = self._initial_shape(initial)
+        cap = self.max_iters if max_iters is None else int(max_iters)
+        fmask = fpos = None
+        if fixed is not None:
+            fmask = np.asarray(fixed[0], bool).reshape(-1)
+            fpos = np.asarray(fixed[1], float).reshape(-1, 2)
+            if fmask.shape != (len(S),) or fpos.shape != S.shape:
+                raise ValueError("fixed must be (mask (n,) bool, positions (n, 2))")
+            if not fmask.any():
+                fmask = fpos = None
+            else:
+                S[fmask] = fpos[fmask]
+        # crop the image around the start (a face width each side) and convert it once
+        img = np.asarray(image)
+        H, W = img.shape[:2]
+        finite = S[np.isfinite(S).all(axis=1)]
+        lo, hi = (finite.min(0), finite.max(0)) if len(finite) else (np.zeros(2), np.zeros(2))
+        size = float(np.max(hi - lo)) if len(finite) else 0.0
+        x0, y0 = (int(np.clip(np.floor(v - size), 0, lim)) for v, lim in zip(lo, (W, H)))
+        x1, y1 = (int(np.clip(np.ceil(v + size) + 1, 0, lim)) for v, lim in zip(hi, (W, H)))
+        if x1 - x0 < 2 or y1 - y0 < 2:
+            x0, y0, x1, y1 = 0, 0, max(W, 2), max(H, 2)
+        feats = [_features(img[y0:y1, x0:x1], self.greyscale)]
+        origin = np.array([x0, y0], float)
+        errors: list[float] = []
+        level_iters: list[int] = []
+        converged = diverged = False
+        state = None
+        for k in range(self.n_levels - 1, -1, -1):
+            lev = self.levels[k]
+            # image reduction for this level: face scale / reference scale ~ 1
+            M0, _ = _procrustes(lev.s0, S) if np.isfinite(S).all() else (np.eye(2), None)
+            ratio = float(np.sqrt(abs(np.linalg.det(M0))))
+            d = int(np.clip(np.round(np.log2(max(ratio, 1e-6))), 0, 8))
+            while len(feats) <= d:
+                f = feats[-1]
+                h2, w2 = f.shape[0] // 2, f.shape[1] // 2
+                if h2 < 2 or w2 < 2:
+                    d = len(feats) - 1
+                    break
+                feats.append(cv2.resize(np.ascontiguousarray(f[:2 * h2, :2 * w2]), (w2, h2),
+                                        interpolation=cv2.INTER_AREA))
+            z = 2.0 ** d
+            to_level = lambda P: (P - origin + 0.5) / z - 0.5          # noqa: E731
+            S_l = to_level(S)
+            fix_l = None if fmask is None else (fmask, to_level(fpos))
+            eps = self.eps / z if k == 0 else max(self.eps / z, _COARSE_EPS)
+            state, it, ok, div = self._fit_level(lev, feats[d], S_l, fix_l, cap, eps, errors)
+            level_iters.append(it)
+            S = (state[3] + 0.5) * z - 0.5 + origin
+            if div:
+                diverged = True
+                break
+            converged = ok
+        # final error at the finest level (or where the fit stopped)
+        lev = self.levels[0] if not diverged else lev
+        if np.isfinite(S).all():
+            errors.append(self._error(lev, feats[d], state[3])[0])
+        else:
+            errors.append(float("nan"))
+        M, t, c, _ = state
+        pose = Similarity.from_matrix(np.c_[M * z, t * z + 0.5 * z - 0.5 + origin]).compose(
+            lev.frame_from_model)
+        p = np.zeros(self.model.shape.n_modes)
+        p[: lev.model_p_from_c.shape[0]] = lev.model_p_from_c @ c
+        landmarks = S.copy()
+        if fmask is not None:
+            landmarks[fmask] = fpos[fmask]
+        if np.isfinite(landmarks).all():
+            q = self.model.appearance.project(image, landmarks)
+        else:
+            q = np.full(self.model.appearance.n_modes, np.nan)
+        return FitResult(landmarks=landmarks, pose=pose, p=p, q=q, errors=errors,
+                         n_iters=int(sum(level_iters)), converged=bool(converged and not diverged),
+                         level_iters=level_iters)
+
+    # ------------------------------------------------------------------------------------------
+    @staticmethod
+    def _error(lev: FitLevel, img: np.ndarray, S: np.ndarray, stacked: np.ndarray | None = None):
+        """(RMS residual after the best appearance fit, e0 = I(W) - A0, lambda_best, extra).
+
+        The residual norm is ``|e0|^2 - |A e0|^2`` (the rows of A are orthonormal). With
+        ``stacked`` = [X; A] one product gives ``extra = X e0`` as well."""
+        e0 = lev.warp.to_base(img, S).reshape(-1)
+        e0 -= lev.A0
+        m = lev.n_appearance
+        if stacked is None:
+            lam, extra = lev.A @ e0, None
+        else:
+            both = stacked @ e0
+            extra, lam = both[: len(both) - m], both[len(both) - m:]
+        r2 = float(np.dot(e0.astype(np.float64), e0)) - float(np.dot(lam, lam))
+        return float(np.sqrt(max(r2, 0.0) / len(e0))), e0, lam, extra
+
+    @staticmethod
+    def _project(lev: FitLevel, S: np.ndarray, M: np.ndarray, t: np.ndarray, P: np.ndarray):
+        """Project image vertices S (n, 2) onto N(s0 + Q_s c; M, t): returns (M, t, c)."""
+        c = np.zeros(lev.n_shape)
+        a, b = float(M[0, 0]), float(M[1, 0])
+        tx0, ty0 = float(t[0]), float(t[1])
+        for _ in range(4):
+            k = 1.0 / (a * a + b * b)
+            dx, dy = S[:, 0] - tx0, S[:, 1] - ty0
+            y = np.empty_like(S)                    # N^-1(S) in the reference frame
+            y[:, 0] = k * (a * dx + b * dy)
+            y[:, 1] = k * (a * dy - b * dx)
+            y -= lev.s0
+            coef = P @ y.reshape(-1)
+            al, be, tx, ty = lev.sim_from_c @ coef[:4]
+            tx0, ty0 = a * tx - b * ty + tx0, b * tx + a * ty + ty0
+            a, b = a * (1.0 + al) - b * be, b * (1.0 + al) + a * be
+            c = coef[4:]
+            if max(abs(al), abs(be)) < 1e-10 and max(abs(tx), abs(ty)) < 1e-8:
+                break
+        return np.array([[a, -b], [b, a]]), np.array([tx0, ty0]), c
+
+    @staticmethod
+    def _shape(lev: FitLevel, M: np.ndarray, t: np.ndarray, c: np.ndarray) -> np.ndarray:
+        return (lev.s0 + (lev.Q_shape @ c).reshape(-1, 2)) @ M.T + t
+
+    def _fit_level(self, lev: FitLevel, img: np.ndarray, S: np.ndarray, fixed, cap: int,
+                   eps: float, errors: list[float]):
+        """Iterate at one level from the level-image shape S. Returns ((M, t, c, S), iters,
+        stopped-on-small-update, diverged)."""
+        Q, n = lev.Q, lev.n_points
+        if fixed is not None:
+            w = np.where(fixed[0], _FIX_WEIGHT, 1.0).repeat(2)
+            QtW = Q.T * w
+            P = np.linalg.solve(QtW @ Q, QtW)
+        else:
+            P = Q.T
+        if not np.isfinite(S).all():
+            return (np.eye(2), np.zeros(2), np.zeros(lev.n_shape), S), 0, False, True
+        M, t = _procrustes(lev.s0, S)
+        scale0 = float(np.sqrt(abs(np.linalg.det(M))))
+        M, t, c = self._project(lev, S, M, t, P)
+        S = self._shape(lev, M, t, c)
+        lam = None
+        algo, additive = self.algorithm, self._update == "additive"
+        for it in range(1, cap + 1):
+            err, e0, lam_best, dc = self._error(lev, img, S, lev.RA)
+            errors.append(err)
+            if algo == "project-out":
+                pass                        # dc = R e0, R = H^-1 SD_po^T (M&B Eq. 64-65)
+            else:
+                if algo == "alternating" or lam is None:
+                    lam = lam_best.astype(np.float64)
+                e = e0 - lam.astype(np.float32) @ lev.A
+                g = lev.template_gradient(lam)
+                b_p = lev.sd_times(g, e)
+                H, Cm = lev.hessian_terms(lam, g)
+                if algo == "simultaneous":
+                    b_l = (lev.A @ e).astype(np.float64)
+                    dc = np.linalg.solve(H - Cm.T @ Cm, b_p - Cm.T @ b_l)
+                    lam = lam + (b_l - Cm @ dc)
+                else:
+                    dc = np.linalg.solve(H, b_p)
+            dc = np.asarray(dc, np.float64)
+            if additive:   # first-order q <- q - dq, p <- p - dp (for comparison only)
+                al, be, tx, ty = lev.sim_from_c @ dc[:4]
+                M = M - np.array([[al, -be], [be, al]])
+                t = t - np.array([tx, ty])
+                c = c - dc[4:]
+            else:          # (N o W) o (N o W)(dc)^-1 through the vertices (M&B Sec. 4.1.3)
+                d = (Q @ dc).reshape(n, 2)
+                S_new = S - np.einsum("nij,nj->ni", lev.vertex_jacobians(S), d)
+                if fixed is not None:
+                    S_new[fixed[0]] = fixed[1][fixed[0]]
+                M, t, c = self._project(lev, S_new, M, t, P)
+            S_next = self._shape(lev, M, t, c)
+            move = float(np.max(np.abs(S_next - S))) if np.isfinite(S_next).all() else np.inf
+            scale = float(np.sqrt(abs(np.linalg.det(M)))) if np.isfinite(M).all() else 0.0
+            if not np.isfinite(move) or not 0.2 * scale0 < scale < 5.0 * scale0:
+                return (M, t, c, S), it, False, True
+            S = S_next
+            if move < eps:
+                return (M, t, c, S), it, True, False
+        return (M, t, c, S), cap, False, False

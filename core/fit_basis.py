@@ -1,0 +1,279 @@
+"""Precomputation for inverse-compositional AAM fitting (Matthews & Baker 2004), per pyramid level.
+
+One :class:`FitLevel` holds everything :class:`core.fit.AAMFitter` needs at one resolution, all
+computed once (menpofit style), so that an iteration is a warp, a few matrix-vector products and
+the vertex composition.
+
+Notation (Matthews & Baker 2004, "Active Appearance Models Revisited", IJCV 60(2))
+------------------------------------------------------------------------------------
+* ``s0`` -- base mesh, (n, 2) reference-frame pixels of this level (M&B Eq. 1).
+* ``Q`` -- (2n, 4 + k) orthonormal columns: the similarity basis ``s*_1..s*_4`` (M&B Sec. 4.2.2,
+  Eq. 42: s0, its 90-degree rotation, x and y translation) then the shape modes ``s_i``
+  (Eq. 1), orthonormalised together (Gram-Schmidt, in that order). Flattened as
+  ``(x1, y1, ..., xn, yn)``. Its coefficients are the warp parameters ``(q, p)`` of N o W.
+* ``A0``, ``A`` -- mean appearance (n_feat,) and orthonormal appearance images (m, n_feat)
+  (M&B Eq. 4), grey levels 0..255; ``n_feat = n_pix * C`` with C = 1 (grey) or 3 (RGB,
+  pixel-major ``(r, g, b)`` like :class:`core.model.AppearanceModel`).
+* ``J`` -- (n_pix, 2, 4 + k) the warp Jacobian dW/d(q, p) at the identity (M&B Eq. 30-35): a
+  pixel with barycentric weights ``lambda_v`` on its triangle's vertices moves by
+  ``sum_v lambda_v Q[v]``.
+* ``G0``, ``G`` -- gradients of A0 and of each A_i in the reference frame (n_pix, C, 2) and
+  (m, n_pix, C, 2), x then y, grey levels per pixel; computed on the reference image with the
+  values outside the mask extended from the nearest mask pixel, so differences at the mask
+  border are one-sided (no false edge against the black outside).
+* project-out: ``SD = G0 . J`` (M&B Eq. 36, steepest-descent images), ``SD_po = SD - A^T A SD``
+  (Eq. 63), ``H = SD_po^T SD_po`` (Eq. 64) and ``R = H^-1 SD_po^T`` (nq, n_feat).
+* simultaneous / alternating (Gross, Matthews & Baker 2005; Papandreou & Maragos 2008 fast
+  SIC): the steepest-descent images for the template ``A0 + sum_i lambda_i A_i`` are
+  ``SD(lambda) = sum_i lt_i SD_i`` with ``lt = (1, lambda)`` and ``SD_i = G_i . J``, so the
+  Hessian ``SD^T SD = sum_ij lt_i lt_j K_ij`` and the cross term ``A SD = sum_i lt_i L_i`` are
+  quadratic / linear in ``lambda``: ``K`` ((m+1)^2, nq^2) and ``L`` (m+1, m, nq) are
+  precomputed when they fit in memory, else formed per iteration.
+"""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from scipy.ndimage import distance_transform_edt
+
+from .align import Similarity
+from .warp import PiecewiseAffineWarp
+
+__all__ = ["LUMA", "FitLevel", "similarity_basis", "extend_outside", "pyramid_images"]
+
+LUMA = np.array([0.299, 0.587, 0.114])   # ITU-R BT.601, as cv2.COLOR_RGB2GRAY
+_MAX_K_ELEMENTS = 25_000_000            # n_feat * (m+1) * nq above which K is not precomputed
+
+
+def similarity_basis(s0: np.ndarray) -> np.ndarray:
+    """(2n, 4) raw similarity basis of the mesh ``s0`` (n, 2): the centred mesh, its 90-degree
+    rotation ``(-y, x)``, x and y translation (M&B Eq. 42; centring keeps the span)."""
+    c = s0 - s0.mean(axis=0)
+    n = len(s0)
+    tx, ty = np.tile([1.0, 0.0], n), np.tile([0.0, 1.0], n)
+    return np.stack([c.ravel(), np.stack([-c[:, 1], c[:, 0]], 1).ravel(), tx, ty], axis=1)
+
+
+def _orthonormal_columns(B: np.ndarray, tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+    """Gram-Schmidt (QR) of the columns of B in order, signs kept (diag R > 0).
+
+    Returns (Q, R) with ``B = Q R``; columns whose residual is negligible are dropped (and the
+    matching rows of R)."""
+    q, r = np.linalg.qr(B)
+    d = np.diag(r)
+    sign = np.where(d < 0, -1.0, 1.0)
+    q, r = q * sign, r * sign[:, None]
+    keep = np.abs(np.diag(r)) > tol * max(np.abs(d).max(), 1e-300)
+    return q[:, keep], r[keep]
+
+
+def extend_outside(img: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Fill the pixels outside ``mask`` (h, w) bool with the value of the nearest mask pixel.
+
+    ``img`` is (h, w) or (h, w, C) or (N, h, w[, C]) (stacked images); returns a float32 copy.
+    """
+    _, (iy, ix) = distance_transform_edt(~mask, return_indices=True)
+    if img.shape[:2] == mask.shape:
+        return np.ascontiguousarray(img[iy, ix], dtype=np.float32)
+    return np.ascontiguousarray(img[:, iy, ix], dtype=np.float32)
+
+
+def _gradient(img: np.ndarray) -> np.ndarray:
+    """Central-difference gradient of (h, w, C) -> (h, w, C, 2), x then y."""
+    gy, gx = np.gradient(img, axis=(0, 1))
+    return np.stack([gx, gy], axis=-1).astype(np.float32)
+
+
+class FitLevel:
+    """Fitting data for one pyramid level (see the module docstring for the names).
+
+    Parameters
+    ----------
+    warp : PiecewiseAffineWarp of this level's reference frame (``warp.base_points`` = s0).
+    frame_from_model : Similarity, model frame -> this level's reference pixels.
+    shape_modes : (k, n, 2) orthonormal model-frame shape modes (``ShapeModel.modes``).
+    mean_img : (h, w, C) float32 mean appearance image of this level, grey levels, valid
+        (extended) outside the mask too.
+    comp_img : (m, h, w, C) float32 appearance basis images of this level (not necessarily
+        orthonormal: they are re-orthonormalised here over the mask pixels).
+    algorithm : "project-out", "simultaneous" or "alternating" (what to precompute).
+    scale : this level's pixels per level-0 reference pixel (1, 0.5, 0.25, ...).
+    """
+
+    def __init__(self, warp: PiecewiseAffineWarp, frame_from_model: Similarity,
+                 shape_modes: np.ndarray, mean_img: np.ndarray, comp_img: np.ndarray,
+                 algorithm: str, scale: float):
+        self.warp, self.scale, self.algorithm = warp, float(scale), algorithm
+        self.frame_from_model = frame_from_model
+        s0 = np.asarray(warp.base_points, dtype=float)
+        n = len(s0)
+        self.s0, self.n_points = s0, n
+        self.triangles = tri = np.asarray(warp.triangles)
+        # --- shape basis: similarity (M&B Sec. 4.2.2) + shape modes, orthonormalised ----------
+        Lm = frame_from_model.matrix()[:2, :2]
+        raw_modes = (np.asarray(shape_modes, float) @ Lm.T).reshape(len(shape_modes), 2 * n).T
+        Bs = similarity_basis(s0)
+        # (tangent-space modes are already orthogonal to the similarity directions of the
+        # mean, so Gram-Schmidt changes them by rounding only; other models are handled too)
+        Q, Rq = _orthonormal_columns(np.c_[Bs, raw_modes])
+        if Q.shape[1] < 4 or Rq.shape[0] < 4:
+            raise ValueError("the base mesh has no 2-D extent (similarity basis degenerate)")
+        self.Q = Q
+        self.Q_shape = np.ascontiguousarray(Q[:, 4:])
+        self.n_params = Q.shape[1]
+        self.n_shape = self.n_params - 4
+        # c_sim (4,) -> displacement field d(x) = [[al, -be], [be, al]] (x - c) + (u, v)
+        r_inv = np.linalg.inv(Rq[:4, :4])
+        centre = s0.mean(axis=0)
+        to_field = np.zeros((4, 4))        # rows: al, be, tx, ty of d(x) = D x + t
+        to_field[0] = r_inv[0]
+        to_field[1] = r_inv[1]
+        to_field[2] = r_inv[2] - (centre[0] * r_inv[0] - centre[1] * r_inv[1])
+        to_field[3] = r_inv[3] - (centre[0] * r_inv[1] + centre[1] * r_inv[0])
+        self.sim_from_c = to_field
+        # shape coefficients -> model-frame parameters p (ShapeModel): delta = Lm^-1 (Q_s c)
+        modes_flat = np.asarray(shape_modes, float).reshape(len(shape_modes), 2 * n)
+        qs = Q[:, 4:].T.reshape(-1, n, 2) @ np.linalg.inv(Lm).T
+        self.model_p_from_c = modes_flat @ qs.reshape(-1, 2 * n).T          # (k_model, k)
+        # --- composition helpers (M&B Sec. 4.1.3) ---------------------------------------------
+        e1, e2 = s0[tri[:, 1]] - s0[tri[:, 0]], s0[tri[:, 2]] - s0[tri[:, 0]]
+        self.tri_inv = np.linalg.inv(np.stack([e1, e2], axis=2))             # (t, 2, 2)
+        inc = np.zeros((n, len(tri)))
+        inc[tri.ravel(), np.repeat(np.arange(len(tri)), 3)] = 1.0
+        self.vertex_avg = inc / np.maximum(inc.sum(axis=1, keepdims=True), 1.0)  # (n, t)
+        # --- appearance ------------------------------------------------------------------------
+        mask = warp.mask
+        C = mean_img.shape[-1]
+        self.n_channels, self.n_pixels = C, warp.n_pixels
+        n_feat = self.n_pixels * C
+        A0 = mean_img[mask].reshape(n_feat).astype(np.float64)
+        m_raw = len(comp_img)
+        if m_raw:
+            A_raw = comp_img[:, mask].reshape(m_raw, n_feat).astype(np.float64)
+            Aq, _ = _orthonormal_columns(A_raw.T, tol=1e-6)
+            A = Aq.T
+        else:
+            A = np.zeros((0, n_feat))
+        self.A0 = A0.astype(np.float32)
+        self.A = np.ascontiguousarray(A, dtype=np.float32)
+        self.n_appearance = m = len(A)
+        # gradients on the (extended) reference images, sampled at the mask pixels
+        G0 = _gradient(mean_img)[mask]                                       # (n_pix, C, 2)
+        # --- Jacobian dW/dc at each pixel (M&B Eq. 33-35) ---------------------------------------
+        Qv = Q.reshape(n, 2, self.n_params)
+        bary = warp.bary.astype(np.float64)
+        J = np.einsum("pk,pkdc->pdc", bary, Qv[warp.vertex_index])            # (n_pix, 2, nq)
+        self.J = np.ascontiguousarray(J, dtype=np.float32)
+        self.J_flat = self.J.reshape(self.n_pixels * 2, self.n_params)
+        nq = self.n_params
+        if algorithm == "project-out":
+            SD = np.einsum("pcd,pdk->pck", G0.astype(np.float64), J).reshape(n_feat, nq)
+            SD_po = SD - A.T @ (A @ SD)
+            H = SD_po.T @ SD_po
+            self.R = np.ascontiguousarray(np.linalg.solve(H, SD_po.T), dtype=np.float32)
+            self.RA = np.ascontiguousarray(np.concatenate([self.R, self.A]))  # one product
+            self.G0 = self.G = self.K2 = self.L = None
+            return
+        # simultaneous / alternating: gradients of every appearance image
+        if m:
+            # gradient of the orthonormalised A_i: rebuild their images (extended) first
+            A_img = np.zeros((m,) + mask.shape + (C,), np.float32)
+            A_img[:, mask] = A.reshape(m, self.n_pixels, C)
+            A_img = extend_outside(A_img, mask)
+            G = np.stack([_gradient(a)[mask] for a in A_img])                  # (m, n_pix, C, 2)
+        else:
+            G = np.zeros((0, self.n_pixels, C, 2), np.float32)
+        self.G0 = np.ascontiguousarray(G0, dtype=np.float32)
+        self.G = np.ascontiguousarray(G, dtype=np.float32)
+        self.G_flat = self.G.reshape(m, -1)
+        self.R = self.RA = None
+        self.K2 = self.L = None
+        if n_feat * (m + 1) * nq <= _MAX_K_ELEMENTS:
+            Gt = np.concatenate([self.G0[None], self.G])                      # (m+1, n_pix, C, 2)
+            SD_all = np.zeros((self.n_pixels, C, m + 1, nq), np.float32)
+            for d in range(2):
+                SD_all += np.einsum("ipc,pk->pcik", Gt[..., d], self.J[:, d], optimize=True)
+            SD_all = SD_all.reshape(n_feat, (m + 1) * nq)
+            K = (SD_all.T @ SD_all).astype(np.float64).reshape(m + 1, nq, m + 1, nq)
+            self.K2 = np.ascontiguousarray(K.transpose(0, 2, 1, 3).reshape((m + 1) ** 2, nq * nq))
+            L = (self.A @ SD_all).astype(np.float64).reshape(m, m + 1, nq)
+            self.L = np.ascontiguousarray(L.transpose(1, 0, 2))               # (m+1, m, nq)
+
+    # --- per-iteration algebra ------------------------------------------------------------------
+    def template_gradient(self, lam: np.ndarray) -> np.ndarray:
+        """Gradient of ``A0 + sum_i lam_i A_i`` at the mask pixels: (n_pix, C, 2) float32."""
+        if self.n_appearance == 0:
+            return self.G0
+        return self.G0 + (lam.astype(np.float32) @ self.G_flat).reshape(self.G0.shape)
+
+    def sd_times(self, grad: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """``SD(lambda)^T e`` (nq,) for the template gradient ``grad`` (n_pix, C, 2) and an
+        error image ``e`` (n_feat,): ``J^T (sum_c grad_c e_c)`` without forming SD."""
+        ge = np.einsum("pcd,pc->pd", grad, e.reshape(self.n_pixels, self.n_channels))
+        return ge.reshape(-1) @ self.J_flat
+
+    def hessian_terms(self, lam: np.ndarray, grad: np.ndarray | None = None
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """``(SD^T SD (nq, nq), A SD (m, nq))`` for the template of ``lam`` (m,), from the
+        precomputed quadratic forms, or from ``grad`` (n_pix, C, 2) when they were too big."""
+        nq = self.n_params
+        if self.K2 is not None:
+            lt = np.r_[1.0, lam]
+            H = (np.outer(lt, lt).reshape(-1) @ self.K2).reshape(nq, nq)
+            return H, np.tensordot(lt, self.L, axes=1)
+        SD = np.einsum("pcd,pdk->pck", grad, self.J).reshape(-1, nq)
+        return (SD.T @ SD).astype(np.float64), (self.A @ SD).astype(np.float64)
+
+    def vertex_jacobians(self, S: np.ndarray) -> np.ndarray:
+        """Linear part of the current piecewise-affine warp s0 -> S (n, 2) averaged over the
+        triangles around each vertex: (n, 2, 2). Used to compose the incremental warp."""
+        tri = self.triangles
+        E = np.stack([S[tri[:, 1]] - S[tri[:, 0]], S[tri[:, 2]] - S[tri[:, 0]]], axis=2)
+        At = np.matmul(E, self.tri_inv)                                        # (t, 2, 2)
+        return (self.vertex_avg @ At.reshape(len(tri), 4)).reshape(-1, 2, 2)
+
+
+def pyramid_images(mean_img: np.ndarray, comp_img: np.ndarray, mask: np.ndarray, n_levels: int,
+                   pad: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Reference images of every level: level 0 padded by ``pad`` px (top-left too) to a
+    multiple of ``2**(n_levels-1)``, level k its INTER_AREA reduction by ``0.5**k``.
+
+    Parameters
+    ----------
+    mean_img : (h, w, C) float32, comp_img : (m, h, w, C) float32, level-0 reference frame,
+        valid only inside ``mask``; extended outside (nearest mask pixel) before resizing.
+
+    Returns
+    -------
+    list of (mean (h_k, w_k, C), components (m, h_k, w_k, C)) float32. A level-0 pixel x maps to
+    ``(x + pad + 0.5) * 0.5**k - 0.5`` at level k.
+    """
+    unit = 2 ** (n_levels - 1)
+    h, w = mask.shape
+    H = -(-(h + 2 * pad) // unit) * unit
+    W = -(-(w + 2 * pad) // unit) * unit
+    big_mask = np.zeros((H, W), bool)
+    big_mask[pad:pad + h, pad:pad + w] = mask
+    stack = np.concatenate([mean_img[None], comp_img]) if len(comp_img) else mean_img[None]
+    big = np.zeros((len(stack), H, W, stack.shape[-1]), np.float32)
+    big[:, pad:pad + h, pad:pad + w] = stack
+    big = extend_outside(big, big_mask)
+    out = []
+    for k in range(n_levels):
+        if k:
+            size = (W // 2 ** k, H // 2 ** k)
+            imgs = np.stack([_resize(im, size) for im in big])
+        else:
+            imgs = big
+        out.append((imgs[0], imgs[1:]))
+    return out
+
+
+def _resize(img: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """cv2.resize INTER_AREA of (h, w, C) float32 to ``size`` (w, h), any number of channels."""
+    C = img.shape[-1]
+    if C <= 4:
+        r = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
+        return r.reshape(size[1], size[0], C)
+    return np.concatenate([_resize(np.ascontiguousarray(img[..., i:i + 4]), size)
+                           for i in range(0, C, 4)], axis=-1)

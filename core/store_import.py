@@ -1,0 +1,480 @@
+"""Project store, second half: what enters a project (media files, arrays, models, tracks,
+codebooks, alignments, the sample folder), mixed into :class:`core.store.Project`.
+
+Use it through :mod:`core.store` (``Project``, ``StoreError``, the row classes are re-exported
+there). This module is the lower layer: it never imports :mod:`core.store` at import time.
+
+Arrays: ``put_arrays(**arrays)`` writes ``arrays/<hash>.npz`` (a plain uncompressed ``.npz``,
+atomic, skipped if the file exists) where ``hash`` = :func:`arrays_hash` of the content, so
+equal content is stored once whatever the zip timestamps. Models are stored the same way (the
+model file's arrays), so ``arrays/<file_hash>.npz`` is itself a loadable model file.
+
+The sample (:func:`core.sample.build_sample`): media are *referenced, never copied*. When the
+project lives in the sample folder (:meth:`ProjectContent.create_from_sample`, the GUI's way)
+the paths are relative (``talker/s001.mp4``), so the folder can be moved as a whole; from a
+project elsewhere they are absolute.
+"""
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import tempfile
+import time
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+from .alignment import Alignment, Segment, Word
+from .atomic import atomic_write_bytes
+
+__all__ = ["StoreError", "Media", "ModelRow", "TrackRow", "CodebookRow", "ImportSummary",
+           "ProjectContent", "arrays_hash"]
+
+_READERS_KEPT = 4  # open VideoReaders kept per project
+
+
+class StoreError(RuntimeError):
+    """A project cannot be created, opened or changed; the message names the path and problem."""
+
+
+@dataclass(frozen=True)
+class Media:
+    """A video or image folder: ``path`` as stored (relative to the project, or absolute),
+    ``fps`` frames/s (None for images), ``width``/``height`` pixels, ``added`` Unix seconds,
+    ``attributes`` JSON metadata (the sample's ``split``: 'train' / 'test')."""
+
+    id: int
+    name: str
+    kind: str
+    path: str
+    n_frames: int
+    fps: float | None
+    width: int | None
+    height: int | None
+    added: float
+    attributes: dict = field(default_factory=dict, compare=False)
+
+
+@dataclass(frozen=True)
+class ModelRow:
+    """A stored face model; its ``.npz`` is ``arrays/<file_hash>.npz``."""
+
+    id: int
+    name: str
+    file_hash: str
+    created: float
+    metadata: dict = field(default_factory=dict, compare=False)
+
+
+@dataclass(frozen=True)
+class TrackRow:
+    """A tracking run of a model over a media; its arrays are under ``arrays_hash``."""
+
+    id: int
+    media_id: int
+    model_id: int | None
+    created: float
+    settings: dict
+    arrays_hash: str
+
+
+@dataclass(frozen=True)
+class CodebookRow:
+    """A stored codebook; its arrays are under ``arrays_hash``."""
+
+    id: int
+    name: str
+    arrays_hash: str
+    settings: dict
+    created: float
+
+
+@dataclass(frozen=True)
+class ImportSummary:
+    """What :meth:`ProjectContent.import_sample` added (``seconds``: wall time)."""
+
+    media: int
+    alignments: int
+    user_landmarks: int
+    truth_frames: int
+    seconds: float
+
+
+def arrays_hash(arrays: Mapping[str, Any]) -> str:
+    """SHA-256 (64 hex) of named arrays: each name, dtype, shape and bytes, in name order."""
+    h = hashlib.sha256(b"talking-face-workbench arrays v1\0")
+    for name in sorted(arrays):
+        a = np.asarray(arrays[name])
+        if a.dtype.hasobject:
+            raise StoreError(f"array {name!r} holds Python objects: only numeric or text arrays")
+        a = a if a.flags.c_contiguous else a.copy(order="C")
+        h.update(f"{name}\0{a.dtype.str}\0{a.shape}\0".encode())
+        h.update(a.data if a.size else b"")
+    return h.hexdigest()
+
+
+def _media_row(r) -> Media:
+    return Media(*r[:9], attributes=json.loads(r[9]))
+
+
+class ProjectContent:
+    """Media, arrays, models, tracks, codebooks, alignments and the sample importer.
+
+    A mixin of :class:`core.store.Project` (it uses ``directory``, ``arrays_dir``, ``_q``,
+    ``_tx``, ``_media_frames`` and the landmark methods from there)."""
+
+    # ------------------------------------------------------------------------- media
+    def _stored_path(self, path: str | os.PathLike) -> str:
+        p = Path(path).resolve()
+        return p.relative_to(self.directory).as_posix() if p.is_relative_to(self.directory) else str(p)
+
+    def add_media_record(self, name: str, *, kind: str, path: str | os.PathLike, n_frames: int,
+                         fps: float | None = None, width: int | None = None,
+                         height: int | None = None, attributes: dict | None = None,
+                         image_files: Iterable[str] | None = None) -> Media:
+        """Low level: insert a media row from known facts without reading the file (importers,
+        tests, benchmarks). ``image_files``: names of frames 0, 1, ... inside folder ``path``."""
+        if kind not in ("video", "images"):
+            raise StoreError(f"{self.directory}: media kind {kind!r} is not 'video' or 'images'")
+        if self._q("SELECT 1 FROM media WHERE name = ?", (name,)):
+            raise StoreError(f"{self.directory}: a media named {name!r} already exists")
+        with self._tx() as c:
+            mid = c.execute("INSERT INTO media (name, kind, path, n_frames, fps, width, height, "
+                            "added, attributes) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                            (name, kind, self._stored_path(path), int(n_frames), fps, width, height,
+                             time.time(), json.dumps(attributes or {}))).lastrowid
+            if image_files is not None:
+                c.executemany("INSERT INTO image_files VALUES (?, ?, ?)",
+                              [(mid, i, f) for i, f in enumerate(image_files)])
+        return self.get_media(mid)
+
+    def add_video(self, path: str | os.PathLike, name: str | None = None, *,
+                  attributes: dict | None = None) -> Media:
+        """Add a video file (probed: frame count, fps, size); ``name`` defaults to its stem."""
+        from .export import VideoError, probe
+        p = Path(path).resolve()
+        try:
+            info = probe(p)
+        except VideoError as exc:
+            raise StoreError(f"{self.directory}: cannot add video {p}: {exc}") from None
+        return self.add_media_record(name or p.stem, kind="video", path=p, n_frames=info.n_frames,
+                                     fps=info.fps, width=info.width, height=info.height,
+                                     attributes=attributes)
+
+    def add_image_folder(self, path: str | os.PathLike, name: str | None = None, *,
+                         attributes: dict | None = None) -> Media:
+        """Add a folder of images as frames in file-name order (size read from the first)."""
+        from .dataset import IMAGE_EXTENSIONS, DatasetError, read_image
+        p = Path(path).resolve()
+        files = sorted(f.name for f in p.iterdir()
+                       if f.suffix.lower() in IMAGE_EXTENSIONS) if p.is_dir() else []
+        if not files:
+            raise StoreError(f"{self.directory}: cannot add image folder {p}: "
+                             + ("no images in it" if p.is_dir() else "not a folder"))
+        try:
+            h, w = read_image(p / files[0]).shape[:2]
+        except DatasetError as exc:
+            raise StoreError(f"{self.directory}: cannot add image folder {p}: {exc}") from None
+        return self.add_media_record(name or p.name, kind="images", path=p, n_frames=len(files),
+                                     width=w, height=h, attributes=attributes, image_files=files)
+
+    def media(self) -> list[Media]:
+        """Every media, by id."""
+        return [_media_row(r) for r in self._q("SELECT * FROM media ORDER BY id")]
+
+    def get_media(self, name_or_id: str | int | Media) -> Media:
+        """A media by name or id (:class:`StoreError` if there is none)."""
+        key = name_or_id.id if isinstance(name_or_id, Media) else name_or_id
+        col = "name" if isinstance(key, str) else "id"
+        rows = self._q(f"SELECT * FROM media WHERE {col} = ?", (key if col == "name" else int(key),))
+        if not rows:
+            raise StoreError(f"{self.directory}: no media {key!r}")
+        return _media_row(rows[0])
+
+    def set_media_attributes(self, media: str | int | Media, **attributes: Any) -> Media:
+        """Merge ``attributes`` into the media's JSON attributes (None removes a key)."""
+        m = self.get_media(media)
+        attrs = {k: v for k, v in {**m.attributes, **attributes}.items() if v is not None}
+        with self._tx() as c:
+            c.execute("UPDATE media SET attributes = ? WHERE id = ?", (json.dumps(attrs), m.id))
+        return self.get_media(m.id)
+
+    def remove_media(self, media: str | int | Media) -> None:
+        """Delete a media with (cascading) its landmarks, alignment and tracks."""
+        m = self.get_media(media)
+        with self._tx() as c:
+            c.execute("DELETE FROM media WHERE id = ?", (m.id,))
+        self._frames.pop(m.id, None)
+        if m.id in self._readers:
+            self._readers.pop(m.id).close()
+
+    def media_path(self, media: str | int | Media) -> Path:
+        """Absolute path of the media's video file or image folder."""
+        p = Path((media if isinstance(media, Media) else self.get_media(media)).path)
+        return p if p.is_absolute() else self.directory / p
+
+    def read_frame(self, media: str | int | Media, i: int) -> np.ndarray:
+        """Frame ``i`` as (H, W, 3) uint8 RGB; the last few videos used stay open."""
+        from .dataset import DatasetError, read_image
+        from .export import VideoError, VideoReader
+        m = media if isinstance(media, Media) else self.get_media(media)
+        if not 0 <= int(i) < m.n_frames:
+            raise StoreError(f"{self.directory}: media {m.name!r} has no frame {i} "
+                             f"({m.n_frames} frames)")
+        try:
+            if m.kind == "images":
+                (f,), = self._q("SELECT file FROM image_files WHERE media_id = ? AND frame = ?",
+                                (m.id, int(i)))
+                return read_image(self.media_path(m) / f)
+            reader = self._readers.pop(m.id, None) or VideoReader(self.media_path(m))
+            self._readers[m.id] = reader
+            while len(self._readers) > _READERS_KEPT:
+                self._readers.popitem(last=False)[1].close()
+            return reader.frame(int(i))
+        except (VideoError, DatasetError, ValueError) as exc:
+            raise StoreError(f"{self.directory}: media {m.name!r} frame {i}: {exc}") from None
+
+    def _close_readers(self) -> None:
+        while self._readers:
+            self._readers.popitem()[1].close()
+
+    # ------------------------------------------------------------------------ arrays
+    def _array_file(self, h: str) -> Path:
+        if not (isinstance(h, str) and len(h) == 64 and set(h) <= set("0123456789abcdef")):
+            raise StoreError(f"{self.directory}: {h!r} is not an array hash")
+        return self.arrays_dir / f"{h}.npz"
+
+    def put_arrays(self, **arrays: np.ndarray) -> str:
+        """Store named arrays in ``arrays/<hash>.npz`` (once per content); return the hash."""
+        h = arrays_hash(arrays)
+        path = self._array_file(h)
+        if not path.exists():
+            buf = io.BytesIO()
+            with zipfile.ZipFile(buf, "w", zipfile.ZIP_STORED, allowZip64=True) as z:
+                for name in sorted(arrays):
+                    with z.open(f"{name}.npy", "w", force_zip64=True) as f:
+                        np.lib.format.write_array(f, np.asarray(arrays[name]), allow_pickle=False)
+            try:
+                atomic_write_bytes(path, buf.getvalue())
+            except OSError as exc:
+                raise StoreError(f"{path}: cannot write arrays ({exc})") from None
+        return h
+
+    def get_arrays(self, h: str, *, verify: bool = True) -> dict[str, np.ndarray]:
+        """The arrays stored under hash ``h`` (content checked against it unless ``verify``
+        is False); never unpickles."""
+        path = self._array_file(h)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                out = {k: z[k] for k in z.files}
+        except FileNotFoundError:
+            raise StoreError(f"{path}: missing array file") from None
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+            raise StoreError(f"{path}: unreadable array file ({exc})") from None
+        if verify and arrays_hash(out) != h:
+            raise StoreError(f"{path}: content does not match its hash (corrupt file)")
+        return out
+
+    # ------------------------------------------------------------------------ models
+    def add_model(self, model: Any, name: str, *, metadata: dict | None = None) -> ModelRow:
+        """Store a FaceModel, or a model ``.npz`` path (checked by loading it), as ``name``.
+        ``metadata`` defaults to the model's own."""
+        from .model_io import ModelFormatError, load_model, save_model
+        if self._q("SELECT 1 FROM models WHERE name = ?", (name,)):
+            raise StoreError(f"{self.directory}: a model named {name!r} already exists")
+        tmp = None
+        try:
+            if isinstance(model, (str, os.PathLike)):
+                path, model = Path(model), load_model(model)
+            else:
+                fd, tmp = tempfile.mkstemp(suffix=".npz", dir=self.arrays_dir)
+                os.close(fd)
+                path = Path(tmp)
+                save_model(model, path)
+            with np.load(path, allow_pickle=False) as z:
+                h = self.put_arrays(**{k: z[k] for k in z.files})
+        except (ModelFormatError, OSError, ValueError) as exc:
+            raise StoreError(f"{self.directory}: cannot add model {name!r}: {exc}") from None
+        finally:
+            if tmp:
+                os.unlink(tmp)
+        meta = json.dumps(dict(model.metadata if metadata is None else metadata))
+        with self._tx() as c:
+            mid = c.execute("INSERT INTO models (name, file_hash, created, metadata) "
+                            "VALUES (?, ?, ?, ?)", (name, h, time.time(), meta)).lastrowid
+        return self.get_model(mid)
+
+    def models(self) -> list[ModelRow]:
+        """Every stored model, by id."""
+        return [ModelRow(*r[:4], metadata=json.loads(r[4]))
+                for r in self._q("SELECT * FROM models ORDER BY id")]
+
+    def get_model(self, name_or_id: str | int) -> ModelRow:
+        """A model row by name or id."""
+        found = [m for m in self.models() if name_or_id in (m.id, m.name)]
+        if not found:
+            raise StoreError(f"{self.directory}: no model {name_or_id!r}")
+        return found[0]
+
+    def load_model(self, row: ModelRow | str | int):
+        """The :class:`core.model.FaceModel` of a stored model."""
+        from .model_io import ModelFormatError, load_model
+        row = row if isinstance(row, ModelRow) else self.get_model(row)
+        try:
+            return load_model(self._array_file(row.file_hash))
+        except ModelFormatError as exc:
+            raise StoreError(f"{self.directory}: model {row.name!r}: {exc}") from None
+
+    # ------------------------------------------------------------ tracks, codebooks
+    def add_track(self, media: int | str | Media, arrays: Mapping[str, np.ndarray], *,
+                  model: ModelRow | int | None = None, settings: dict | None = None) -> TrackRow:
+        """Record a tracking run: its arrays (by hash), its model and settings."""
+        mid = self._media_frames(media)[0]
+        model_id = model.id if isinstance(model, ModelRow) else model
+        h = self.put_arrays(**arrays)
+        with self._tx() as c:
+            tid = c.execute("INSERT INTO tracks (media_id, model_id, created, settings, arrays_hash)"
+                            " VALUES (?, ?, ?, ?, ?)",
+                            (mid, model_id, time.time(), json.dumps(settings or {}), h)).lastrowid
+        return next(t for t in self.tracks(mid) if t.id == tid)
+
+    def tracks(self, media: int | str | Media | None = None) -> list[TrackRow]:
+        """Tracking runs (of one media, or all), by id."""
+        where, args = ("", ()) if media is None else (" WHERE media_id = ?",
+                                                      (self._media_frames(media)[0],))
+        return [TrackRow(*r[:4], settings=json.loads(r[4]), arrays_hash=r[5])
+                for r in self._q(f"SELECT * FROM tracks{where} ORDER BY id", args)]
+
+    def add_codebook(self, name: str, arrays: Mapping[str, np.ndarray], *,
+                     settings: dict | None = None) -> CodebookRow:
+        """Store a codebook's arrays (by hash) under a unique name."""
+        if self._q("SELECT 1 FROM codebooks WHERE name = ?", (name,)):
+            raise StoreError(f"{self.directory}: a codebook named {name!r} already exists")
+        h = self.put_arrays(**arrays)
+        with self._tx() as c:
+            c.execute("INSERT INTO codebooks (name, arrays_hash, settings, created) VALUES "
+                      "(?, ?, ?, ?)", (name, h, json.dumps(settings or {}), time.time()))
+        return next(cb for cb in self.codebooks() if cb.name == name)
+
+    def codebooks(self) -> list[CodebookRow]:
+        """Every stored codebook, by id."""
+        return [CodebookRow(r[0], r[1], r[2], json.loads(r[3]), r[4])
+                for r in self._q("SELECT * FROM codebooks ORDER BY id")]
+
+    # -------------------------------------------------------------------- alignments
+    def set_alignment(self, media_id: int | str | Media, alignment: Alignment,
+                      source: str = "") -> None:
+        """Store (replace) a media's alignment: phones as JSON rows [start, end, phone, label]
+        and words as [start, end, word], seconds; ``source`` says where it came from."""
+        mid = self._media_frames(media_id)[0]
+        phones = [[s.start, s.end, s.phone, s.label] for s in alignment.phones]
+        words = [[w.start, w.end, w.word] for w in alignment.words]
+        with self._tx() as c:
+            c.execute("INSERT INTO alignments (media_id, phones, words, source, updated) VALUES "
+                      "(?, ?, ?, ?, ?) ON CONFLICT(media_id) DO UPDATE SET phones = excluded.phones,"
+                      " words = excluded.words, source = excluded.source, updated = excluded.updated",
+                      (mid, json.dumps(phones), json.dumps(words), source, time.time()))
+
+    def get_alignment(self, media_id: int | str | Media) -> Alignment | None:
+        """The media's alignment, or None (its ``source``: :meth:`alignment_source`)."""
+        rows = self._q("SELECT phones, words FROM alignments WHERE media_id = ?",
+                       (self._media_frames(media_id)[0],))
+        if not rows:
+            return None
+        return Alignment(tuple(Segment(a, b, p, lab) for a, b, p, lab in json.loads(rows[0][0])),
+                         tuple(Word(a, b, w) for a, b, w in json.loads(rows[0][1])))
+
+    def alignment_source(self, media_id: int | str | Media) -> str | None:
+        """Where the media's alignment came from (e.g. its TextGrid), or None."""
+        rows = self._q("SELECT source FROM alignments WHERE media_id = ?",
+                       (self._media_frames(media_id)[0],))
+        return rows[0][0] if rows else None
+
+    # ------------------------------------------------------------------------ sample
+    def import_sample(self, directory: str | os.PathLike) -> ImportSummary:
+        """Import a sample folder written by :func:`core.sample.build_sample`, in one
+        transaction (all or nothing). From its ``project.json``: each talker sentence becomes a
+        video media named by its id (``s001``) with attributes ``split``, ``text``, ``index``,
+        ``source``; its TextGrid the alignment; its ``*.truth.npz`` ``landmarks`` (n, 68, 2)
+        the ``truth`` kind of every frame; the ``annotated`` frames' ``.pts`` user landmarks
+        (provenance ``manual``); the carphone clip the video media ``carphone``. Media are
+        referenced in place (module docstring)."""
+        from .alignment import read_textgrid
+        from .formats import read_pts
+        t0 = time.perf_counter()
+        root = Path(directory).resolve()
+        manifest = _read_manifest(root)
+        scheme = manifest.get("scheme", "ibug68")
+        n_media = n_al = n_user = n_truth = 0
+        try:
+            with self._tx():
+                for src in manifest["sources"]:
+                    if src.get("kind") == "video":
+                        self.add_video(root / src["video"], src["name"],
+                                       attributes={"source": src["name"]})
+                        n_media += 1
+                        continue
+                    for s in src.get("sentences", []):
+                        m = self.add_video(root / s["video"], s["id"], attributes={
+                            "source": src["name"], "split": s["split"], "text": s["text"],
+                            "index": s["index"]})
+                        n_media += 1
+                        self.set_alignment(m.id, read_textgrid(root / s["textgrid"]), s["textgrid"])
+                        n_al += 1
+                        with np.load(root / s["truth"], allow_pickle=False) as z:
+                            truth = z["landmarks"]
+                        if truth.ndim != 3 or truth.shape[0] > m.n_frames:
+                            raise StoreError(f"{root / s['truth']}: landmarks of shape "
+                                             f"{truth.shape} do not fit {m.n_frames} frames")
+                        n_truth += self.set_many_landmarks(
+                            ((m.id, i, p) for i, p in enumerate(truth)),
+                            provenance="ground_truth", scheme=scheme, source=s["truth"])
+                for a in manifest.get("annotated", []):
+                    self.set_landmarks(a["sentence"], int(a["frame"]), read_pts(root / a["points"]),
+                                       provenance=a.get("provenance", "manual"), scheme=scheme,
+                                       source=a["points"])
+                    n_user += 1
+                self.set_meta("sample", json.dumps({"folder": self._stored_path(root),
+                                                    "seed": manifest.get("seed"),
+                                                    "imported": time.time()}))
+        except (KeyError, TypeError, ValueError, OSError) as exc:  # format errors: ValueError
+            raise StoreError(f"{root}: cannot import the sample project "
+                             f"({type(exc).__name__}: {exc}); nothing was imported") from None
+        return ImportSummary(n_media, n_al, n_user, n_truth, round(time.perf_counter() - t0, 3))
+
+    @classmethod
+    def create_from_sample(cls, sample_dir: str | os.PathLike):
+        """The project ``sample_dir/project.sqlite`` over a sample folder, created and imported
+        on the first call (media referenced relative to it); later calls just open it."""
+        root = Path(sample_dir).resolve()
+        _read_manifest(root)
+        project = cls.open(root) if cls.is_project(root) else cls._create_in(root)
+        try:
+            if project.get_meta("sample") is None:
+                project.import_sample(root)
+        except BaseException:
+            project.close()
+            raise
+        return project
+
+
+def _read_manifest(root: Path) -> dict:
+    from .sample import FORMAT
+    path = root / "project.json"
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise StoreError(f"{root}: not a sample project (no project.json)") from None
+    except (OSError, ValueError) as exc:
+        raise StoreError(f"{path}: unreadable sample manifest ({exc})") from None
+    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
+        raise StoreError(f"{path}: not a {FORMAT} manifest")
+    if int(manifest.get("version", 0)) > 1:
+        raise StoreError(f"{path}: sample version {manifest['version']} is newer than this "
+                         "program reads (1)")
+    return manifest

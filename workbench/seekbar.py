@@ -1,0 +1,91 @@
+"""A seek bar that marks annotated frames and, optionally, a per-frame metric strip."""
+from __future__ import annotations
+
+import numpy as np
+from PySide6 import QtCore, QtGui, QtWidgets
+
+__all__ = ["SeekBar"]
+
+
+class SeekBar(QtWidgets.QWidget):
+    """Click or drag to seek. Marks (annotated frames) are drawn as ticks.
+
+    Signals
+    -------
+    seek(int) : the user asked for this frame.
+    """
+
+    seek = QtCore.Signal(int)
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.n_frames = 1
+        self.current = 0
+        self.marks = np.zeros(0, int)
+        self.predicted = np.zeros(0, int)
+        self.metric_values = None
+        self.setMinimumHeight(28)
+        self.setSizePolicy(QtWidgets.QSizePolicy.Policy.Expanding, QtWidgets.QSizePolicy.Policy.Fixed)
+        self.setToolTip("Click or drag to seek; ticks mark annotated frames")
+
+    def set_frames(self, n_frames: int) -> None:
+        self.n_frames = max(int(n_frames), 1)
+        self.update()
+
+    def set_current(self, index: int) -> None:
+        self.current = int(index)
+        self.update()
+
+    def set_marks(self, frames, predicted=None) -> None:
+        self.marks = np.asarray(frames, int)
+        if predicted is not None:
+            self.predicted = np.asarray(predicted, int)
+        self.update()
+
+    def set_metric(self, values) -> None:
+        """A per-frame metric (n_frames,) drawn as a strip above the bar (None hides it)."""
+        self.metric_values = None if values is None else np.asarray(values, float)
+        self.setMinimumHeight(28 if values is None else 48)
+        self.update()
+
+    def _x(self, frame) -> np.ndarray:
+        w = max(self.width() - 8, 1)
+        return 4 + (np.asarray(frame, float) + 0.5) * w / self.n_frames
+
+    def frame_at(self, x: float) -> int:
+        w = max(self.width() - 8, 1)
+        return int(np.clip((x - 4) * self.n_frames / w, 0, self.n_frames - 1))
+
+    def paintEvent(self, event) -> None:
+        p = QtGui.QPainter(self)
+        h = self.height()
+        top = 0
+        if self.metric_values is not None and len(self.metric_values):
+            top = 20
+            m = self.metric_values
+            finite = np.isfinite(m)
+            if finite.any():
+                hi = max(np.nanmax(m), 1e-9)
+                xs = self._x(np.arange(len(m)))
+                p.setPen(QtGui.QPen(QtGui.QColor(255, 150, 60)))
+                for x, v in zip(xs[finite], m[finite]):
+                    p.drawLine(QtCore.QPointF(x, 18), QtCore.QPointF(x, 18 - 16 * v / hi))
+        p.fillRect(QtCore.QRectF(4, top + 6, self.width() - 8, h - top - 12), QtGui.QColor(60, 60, 60))
+        if len(self.predicted):
+            p.setPen(QtGui.QPen(QtGui.QColor(120, 120, 200)))
+            for x in self._x(self.predicted):
+                p.drawLine(QtCore.QPointF(x, top + 8), QtCore.QPointF(x, h - 8))
+        p.setPen(QtGui.QPen(QtGui.QColor(255, 200, 0), 2))
+        for x in self._x(self.marks):
+            p.drawLine(QtCore.QPointF(x, top + 4), QtCore.QPointF(x, h - 4))
+        p.setPen(QtGui.QPen(QtGui.QColor(255, 255, 255), 2))
+        cx = float(self._x(self.current))
+        p.drawLine(QtCore.QPointF(cx, top + 1), QtCore.QPointF(cx, h - 1))
+        p.end()
+
+    def mousePressEvent(self, ev) -> None:
+        self.seek.emit(self.frame_at(ev.position().x()))
+
+    def mouseMoveEvent(self, ev) -> None:
+        if ev.buttons() & QtCore.Qt.MouseButton.LeftButton:
+            self.seek.emit(self.frame_at(ev.position().x()))

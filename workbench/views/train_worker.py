@@ -1,0 +1,371 @@
+"""Training a FaceModel off the GUI thread, and the Model view's file output.
+
+:class:`TrainThread` gathers the training data (a project's user landmark sets, i.e. manual
+and corrected ones, with their frames; or any ``training_data() -> (images, shapes, names)``
+callable), converts the shapes to the chosen scheme and runs :meth:`FaceModel.train`, reporting
+progress and honouring cancellation through ``core.progress``. It never touches the GUI: it
+emits ``progress``, then exactly one of ``succeeded``, ``failed`` or ``cancelled``.
+
+A project store connection belongs to the thread that opened it (sqlite3), so the thread opens
+its own (``Project.open(project.directory)``) and closes it when done; the trained model is
+stored by the GUI thread (``project.add_model``) on ``succeeded``.
+"""
+from __future__ import annotations
+
+import io
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+from PIL import Image
+from PySide6 import QtCore, QtWidgets
+
+from core.atomic import atomic_write_bytes
+from core.landmarks import Scheme, get_scheme
+from core.model import FaceModel, ModelError
+from core.progress import Cancelled, Reporter
+
+__all__ = ["TrainSettings", "TrainThread", "TrainPanel", "show_error", "sweep_values",
+           "write_png", "write_animation", "check_animation_path", "project_training_data", "to_scheme", "error_text"]
+
+TrainingData = Callable[[], tuple]
+
+
+@dataclass
+class TrainSettings:
+    """What to train: ``scheme`` name (``ibug68``/``mouth38``), variance fraction kept by both
+    PCAs, optional mode caps (None = no cap)."""
+
+    scheme: str = "ibug68"
+    variance: float = 0.95
+    max_shape_modes: Optional[int] = None
+    max_appearance_modes: Optional[int] = None
+
+
+def to_scheme(points: np.ndarray, source: str | None, scheme: Scheme) -> np.ndarray | None:
+    """``points`` annotated with scheme ``source`` as ``scheme`` points, or None if impossible."""
+    points = np.asarray(points, dtype=float)
+    if (source in (None, "", scheme.name)) and len(points) == scheme.n_points:
+        return points
+    if scheme.source is not None and source in (None, "", scheme.source[0]) \
+            and len(points) == len(get_scheme(scheme.source[0]).point_names):
+        return scheme.from_source(points)
+    return None
+
+
+def project_training_data(project, scheme: Scheme, rep: Reporter | None = None):
+    """(images, shapes, names, skipped) from ``project``'s user landmark sets.
+
+    Frames with unplaced (NaN) points or landmarks of another scheme are skipped and counted
+    in ``skipped`` (a dict reason -> count). ``rep`` reports progress and checks cancellation.
+    """
+    rep = rep or Reporter()
+    media = {m.id: m for m in project.media()}
+    rows = list(project.iter_landmarks(kind="user"))
+    images, shapes, names = [], [], []
+    skipped = {"unplaced points": 0, "another scheme": 0}
+    for k, row in enumerate(rows):
+        rep.step(k / max(len(rows), 1), f"reading annotated frame {k + 1}/{len(rows)}")
+        if not np.isfinite(row.points).all():
+            skipped["unplaced points"] += 1
+            continue
+        pts = to_scheme(row.points, row.scheme, scheme)
+        if pts is None:
+            skipped["another scheme"] += 1
+            continue
+        m = media[row.media_id]
+        images.append(project.read_frame(m, row.frame))
+        shapes.append(pts)
+        names.append(f"{m.name}:{row.frame}")
+    return images, shapes, names, {k: v for k, v in skipped.items() if v}
+
+
+def sweep_values(k_sd: float, n_frames: int) -> np.ndarray:
+    """(n_frames,) values in sd over one period 0 -> +k -> 0 -> -k -> (0): a sine sweep."""
+    return k_sd * np.sin(2 * np.pi * np.arange(n_frames) / n_frames)
+
+
+def write_png(path, image: np.ndarray) -> Path:
+    """``image`` (H, W, 3) uint8 to a PNG, atomically (temp file + os.replace)."""
+    buf = io.BytesIO()
+    Image.fromarray(image).save(buf, format="PNG")
+    atomic_write_bytes(path, buf.getvalue())
+    return Path(path)
+
+
+def check_animation_path(path) -> str:
+    ext = Path(path).suffix.lower()
+    if ext not in (".gif", ".mp4"):
+        raise ValueError(f"{Path(path).name}: choose a .gif or .mp4 file name")
+    return ext
+
+
+def write_animation(path, frames: list[np.ndarray], fps: float = 25.0) -> Path:
+    """Frames (H, W, 3) uint8 to a looping GIF (PIL) or an H.264 mp4 (core.export), chosen by
+    the extension; written atomically either way."""
+    if check_animation_path(path) == ".mp4":
+        from core.export import write_video
+        write_video(path, frames, fps)
+    else:
+        buf = io.BytesIO()
+        ims = [Image.fromarray(f) for f in frames]
+        ims[0].save(buf, format="GIF", save_all=True, append_images=ims[1:],
+                    duration=int(round(1000 / fps)), loop=0)
+        atomic_write_bytes(path, buf.getvalue())
+    return Path(path)
+
+
+def error_text(exc: BaseException) -> str:
+    """A one-line message for the user (no traceback)."""
+    if isinstance(exc, (ModelError, ValueError, OSError, RuntimeError)) and str(exc):
+        return str(exc)
+    return f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+
+
+class TrainThread(QtCore.QThread):
+    """Train in the background.
+
+    Parameters
+    ----------
+    settings : TrainSettings.
+    project : the ``core.store.Project`` to read the user landmark sets from, or None when
+        ``training_data`` is given. The thread reads through its own connection
+        (``project.reopen()``, closed when done) when the project has one.
+    training_data : optional callable ``() -> (images, shapes, names)``; shapes in the chosen
+        scheme or its source scheme (e.g. iBUG-68 shapes for ``mouth38``).
+
+    Signals
+    -------
+    progress(float, str) : fraction done in [0, 1] and what is happening.
+    succeeded(object, str) : the trained FaceModel and a note (frames used, skipped).
+    failed(str) : a message for the user.
+    cancelled() : ``cancel()`` was honoured; nothing was produced.
+    """
+
+    progress = QtCore.Signal(float, str)
+    succeeded = QtCore.Signal(object, str)
+    failed = QtCore.Signal(str)
+    cancelled = QtCore.Signal()
+
+    def __init__(self, settings: TrainSettings, project=None,
+                 training_data: Optional[TrainingData] = None, parent=None):
+        super().__init__(parent)
+        self.settings = settings
+        self.project = project
+        self.training_data = training_data
+        self._cancel = threading.Event()
+
+    def cancel(self) -> None:
+        """Ask the job to stop at its next safe point (thread-safe)."""
+        self._cancel.set()
+
+    def is_cancelled(self) -> bool:
+        return self._cancel.is_set()
+
+    def _report(self, fraction: float, message: str) -> None:
+        self.progress.emit(float(fraction), message)
+
+    def run(self) -> None:  # in the worker thread
+        rep = Reporter(self._report, self.is_cancelled)
+        try:
+            model, note = self._train(rep)
+        except Cancelled:
+            self.cancelled.emit()
+        except Exception as exc:  # every error becomes a message, never a traceback
+            self.failed.emit(error_text(exc))
+        else:
+            if self.is_cancelled():
+                self.cancelled.emit()
+            else:
+                self.succeeded.emit(model, note)
+
+    def _train(self, rep: Reporter) -> tuple[FaceModel, str]:
+        s = self.settings
+        scheme = get_scheme(s.scheme)
+        skipped: dict = {}
+        rep.step(0.0, "gathering annotated frames")
+        if self.training_data is not None:
+            images, raw, names = self.training_data()[:3]
+            shapes = []
+            for i, pts in enumerate(raw):
+                conv = to_scheme(pts, None, scheme)
+                if conv is None:
+                    raise ModelError(f"{names[i] if names else i}: {len(pts)} points do not fit "
+                                     f"scheme {scheme.name} ({scheme.n_points} points)")
+                shapes.append(conv)
+        else:
+            if self.project is None:
+                raise ModelError("no project open: training needs its annotated frames")
+            own = hasattr(self.project, "reopen")
+            project = self.project.reopen() if own else self.project
+            try:
+                images, shapes, names, skipped = project_training_data(project, scheme,
+                                                                       rep.sub(0.0, 0.3))
+            finally:
+                if own:
+                    project.close()
+        if len(shapes) < 2:
+            extra = "".join(f"; {n} skipped ({why})" for why, n in skipped.items())
+            raise ModelError(f"{len(shapes)} complete {scheme.name} annotated frame(s){extra}: "
+                             "annotate at least 2 frames (more is better) and train again")
+        model = FaceModel.train(images, shapes, scheme=scheme, shape_variance=s.variance,
+                                appearance_variance=s.variance,
+                                max_shape_modes=s.max_shape_modes,
+                                max_appearance_modes=s.max_appearance_modes, names=list(names),
+                                progress=lambda f, m: self._report(0.3 + 0.7 * f, m),
+                                cancel=self.is_cancelled,
+                                provenance={"source": "workbench model view",
+                                            "skipped": skipped})
+        note = f"{len(shapes)} frames" + "".join(f", {n} skipped ({w})" for w, n in skipped.items())
+        return model, note
+
+
+def show_error(widget: QtWidgets.QWidget, session, text: str, dialog: bool = True) -> None:
+    """An error for the user: the session's status bar and, unless ``dialog`` is False, a
+    non-blocking message box (never a traceback)."""
+    session.status.emit(text)
+    if dialog:
+        box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Icon.Warning, "Model", text,
+                                    parent=widget)
+        box.setAttribute(QtCore.Qt.WidgetAttribute.WA_DeleteOnClose)
+        box.open()
+
+
+class TrainPanel(QtWidgets.QGroupBox):
+    """Training settings, Train / Cancel, a progress bar and a status line.
+
+    On success the model is stored in the session's project (``project.add_model``, under a
+    unique name) and made current (``session.set_model(model, row)``). Signals: ``started()``,
+    ``progressed(float, str)``, ``finished_model(object)``, ``failed(str)``, ``cancelled()``.
+    """
+
+    started = QtCore.Signal()
+    progressed = QtCore.Signal(float, str)
+    finished_model = QtCore.Signal(object)
+    failed = QtCore.Signal(str)
+    cancelled = QtCore.Signal()
+
+    def __init__(self, session, training_data: Optional[TrainingData] = None, parent=None):
+        super().__init__("Train from the project's manual and corrected landmarks", parent)
+        self.session = session
+        self.training_data = training_data
+        self.show_dialogs = True
+        self.thread: TrainThread | None = None
+        self._t0 = 0.0
+        self.setSizePolicy(QtWidgets.QSizePolicy.Policy.Preferred,
+                           QtWidgets.QSizePolicy.Policy.Maximum)
+        h = QtWidgets.QHBoxLayout(self)
+        self.scheme_combo = QtWidgets.QComboBox()
+        self.scheme_combo.addItems(["ibug68", "mouth38"])
+        self.scheme_combo.setToolTip("mouth38 takes the mouth-region subset of iBUG-68 points")
+        self.variance_spin = QtWidgets.QDoubleSpinBox(decimals=3, minimum=0.5, maximum=1.0,
+                                                      singleStep=0.01, value=0.95)
+        self.variance_spin.setToolTip("fraction of the variance kept by each PCA")
+        self.max_shape_spin = QtWidgets.QSpinBox(minimum=0, maximum=500, value=0)
+        self.max_app_spin = QtWidgets.QSpinBox(minimum=0, maximum=500, value=0)
+        for s in (self.max_shape_spin, self.max_app_spin):
+            s.setSpecialValueText("no cap")
+        self.train_button = QtWidgets.QPushButton("Train")
+        self.train_button.clicked.connect(lambda: self.start())
+        self.cancel_button = QtWidgets.QPushButton("Cancel")
+        self.cancel_button.setEnabled(False)
+        self.cancel_button.clicked.connect(self.cancel)
+        self.progress_bar = QtWidgets.QProgressBar(minimum=0, maximum=100, value=0)
+        self.status = QtWidgets.QLabel("")
+        self.status.setWordWrap(True)
+        for w in (QtWidgets.QLabel("Scheme"), self.scheme_combo, QtWidgets.QLabel("Variance"),
+                  self.variance_spin, QtWidgets.QLabel("Max shape modes"), self.max_shape_spin,
+                  QtWidgets.QLabel("Max appearance modes"), self.max_app_spin,
+                  self.train_button, self.cancel_button, self.progress_bar):
+            h.addWidget(w)
+        h.addWidget(self.status, 1)
+
+    def settings(self) -> TrainSettings:
+        return TrainSettings(self.scheme_combo.currentText(), self.variance_spin.value(),
+                             self.max_shape_spin.value() or None, self.max_app_spin.value() or None)
+
+    def error(self, text: str) -> None:
+        self.status.setText(text)
+        show_error(self, self.session, text, self.show_dialogs)
+
+    def start(self, settings: TrainSettings | None = None) -> bool:
+        """Train in a background thread; False (with a message) if it cannot start."""
+        if self.thread is not None:
+            return False
+        settings = settings or self.settings()
+        data = self.training_data or getattr(self.session, "training_data", None)
+        project = self.session.project
+        if data is None and project is None:
+            self.error("Open a project first: training needs its annotated frames")
+            return False
+        self.thread = TrainThread(settings, None if data else project, data, self)
+        self.thread.progress.connect(self._on_progress)
+        self.thread.succeeded.connect(self._on_trained)
+        self.thread.failed.connect(self._on_failed)
+        self.thread.cancelled.connect(self._on_cancelled)
+        self.thread.finished.connect(self._thread_done)
+        self.train_button.setEnabled(False)
+        self.cancel_button.setEnabled(True)
+        self.progress_bar.setValue(0)
+        self.status.setText("training...")
+        self._t0 = time.perf_counter()
+        self.thread.start()
+        self.started.emit()
+        return True
+
+    def cancel(self) -> None:
+        if self.thread is not None:
+            self.thread.cancel()
+            self.status.setText("cancelling...")
+
+    def _on_progress(self, fraction: float, message: str) -> None:
+        self.progress_bar.setValue(int(round(100 * fraction)))
+        self.status.setText(message)
+        self.progressed.emit(fraction, message)
+
+    def _on_trained(self, model, note: str) -> None:
+        project, row = self.session.project, None
+        name = f"{model.metadata.get('scheme')} {time.strftime('%Y-%m-%d %H:%M:%S')}"
+        if project is not None:
+            taken, base, k = {r.name for r in project.models()}, name, 2
+            while name in taken:
+                name, k = f"{base} ({k})", k + 1
+            try:
+                row = project.add_model(model, name)
+            except Exception as exc:
+                self.error(f"Trained, but could not store the model: {error_text(exc)}")
+        s = model.summary()
+        text = (f"Trained {name!r} in {time.perf_counter() - self._t0:.1f} s on {note}: "
+                f"{s['shape_modes']} shape, {s['appearance_modes']} appearance modes")
+        self.progress_bar.setValue(100)
+        self.status.setText(text)
+        self.session.status.emit(text)
+        self.session.set_model(model, row)
+        self.finished_model.emit(model)
+
+    def _on_failed(self, message: str) -> None:
+        self.error(f"Training failed: {message}")
+        self.failed.emit(message)
+
+    def _on_cancelled(self) -> None:
+        self.progress_bar.setValue(0)
+        self.status.setText("Training cancelled; the model is unchanged")
+        self.session.status.emit("Training cancelled")
+        self.cancelled.emit()
+
+    def _thread_done(self) -> None:
+        if self.thread is not None:
+            self.thread.wait()
+            self.thread.deleteLater()
+        self.thread = None
+        self.train_button.setEnabled(True)
+        self.cancel_button.setEnabled(False)
+
+    def shutdown(self, timeout_ms: int = 10000) -> None:
+        """Cancel a running job and wait for its thread."""
+        if self.thread is not None:
+            self.thread.cancel()
+            self.thread.wait(timeout_ms)
