@@ -2,7 +2,9 @@
 
 Measured from ``slider.setValue`` to the view's ImageItem holding the new image (render with
 ``FaceModel.render`` at the display pose, ImageItem.setImage, landmark overlay), and the same
-plus a synchronous repaint of the face widget (offscreen raster). Two models: the sample
+plus a synchronous repaint of the face widget (offscreen raster); moves alternate between
+shape and appearance sliders (per-kind medians and a plain ``model.render`` at the same pose
+and size are reported beside). Two models: the sample
 talker's iBUG-68 one (``sample_project/model.npz``, ~27,500 pixels) and a mouth38 one of about
 10,000 pixels trained on the same annotated frames. Without the sample project, both are
 trained on ``core.examples.perturbed_set`` at the same pixel counts.
@@ -10,6 +12,7 @@ trained on ``core.examples.perturbed_set`` at the same pixel counts.
 from __future__ import annotations
 
 import os
+import statistics
 import sys
 
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
@@ -64,28 +67,41 @@ def main() -> None:
         view.show()
         session.set_model(model)
         app.processEvents()
-        cols = [view.shape_column, view.app_column]
         values = [v * STEPS_PER_SD // 4 for v in (6, -6, 3, -3, 8, -8, 1, -1)]
         state = {"k": 0}
 
-        def move(paint: bool = False) -> None:
+        def move(cols, paint: bool = False) -> None:
             k = state["k"] = state["k"] + 1
-            col = cols[k % 2]
-            slider = col.sliders[(k // 2) % len(col.sliders)]
+            col = cols[k % len(cols)]
+            slider = col.sliders[(k // len(cols)) % len(col.sliders)]
             v = values[k % len(values)]
             slider.setValue(v if v != slider.value() else -v)
-            if view.image_item.image.base is not view.image:  # setImage keeps a view
+            if view.image_item.image.base is not view.image:  # setImage keeps a view of it
                 raise RuntimeError("the ImageItem does not hold the new image")
             if paint:
                 view.face.viewport().repaint()
 
+        both = [view.shape_column, view.app_column]
         extra = {"n_pixels": model.appearance.n_pixels, "scheme": model.scheme.name,
                  "shape_modes": model.shape.n_modes, "appearance_modes": model.appearance.n_modes,
                  "display": list(view.out_shape), "model": source}
-        report(f"gui_slider_redraw_{label}", time_call(move, runs=200, warmup=10), unit="ms",
-               goal=16.0, **extra)
-        report(f"gui_slider_redraw_painted_{label}",
-               time_call(lambda: move(True), runs=100, warmup=5), unit="ms", goal=16.0, **extra)
+        med = {}
+        for kind, cols in (("shape", [view.shape_column]), ("appearance", [view.app_column])):
+            med[f"{kind}_slider_ms"] = round(1e3 * statistics.median(
+                time_call(lambda: move(cols), runs=100, warmup=5)), 3)
+        view.reset()
+        rng = np.random.default_rng(0)
+        p = rng.uniform(-2, 2, model.shape.n_modes) * model.shape.pca.sd
+        q = rng.uniform(-2, 2, model.appearance.n_modes) * model.appearance.pca.sd
+        base = time_call(lambda: model.render(view.display_pose, p, q, out_shape=view.out_shape),
+                         runs=100, warmup=5)
+        t = time_call(lambda: move(both), runs=200, warmup=10)
+        report(f"gui_slider_redraw_{label}", t, unit="ms", goal=16.0,
+               p90=round(1e3 * float(np.percentile(t, 90)), 3), **med,
+               baseline_model_render_ms=round(1e3 * statistics.median(base), 3), **extra)
+        t = time_call(lambda: move(both, True), runs=100, warmup=5)
+        report(f"gui_slider_redraw_painted_{label}", t, unit="ms", goal=16.0,
+               p90=round(1e3 * float(np.percentile(t, 90)), 3), **extra)
         view.shutdown()
         view.close()
         view.deleteLater()

@@ -205,9 +205,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="share of the parameter weights w given to shape (default 0.5)")
     cb.add_argument("--gamma", type=float,
                     help="gamma of Eq. 4 (default: ln 2 / median distance)")
-    cb.add_argument("--v-statistic", choices=("variance", "sd", "none"), default="variance",
-                    help="context weight v from the variance of the areas (the paper, "
-                         "default), their sd, or none (v = 1)")
+    cb.add_argument("--v-statistic", choices=("variance", "sd", "none"), default="sd",
+                    help="context weight v from the sd of the areas (default), their variance "
+                         "(the paper's wording), or none (v = 1)")
     cb.add_argument("--json", action="store_true")
     cb.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     cb.set_defaults(func=_cmd_codebook)

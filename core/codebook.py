@@ -21,9 +21,14 @@ Symbols (paper -> code)
 ``A_o``      ``area`` of observation ``o`` of phoneme ``i``: the area between its sub-trajectory
              and the mean, ``A_o = int_0^1 sum_m w_m |X_o,m(tau) - P^i_m(tau)| dtau`` over
              normalised time ``tau``, by the trapezoid rule over the ``N`` samples.
-``v_i``      ``v``: proportional to the variance (ddof 0) of ``A_o`` over the observations of
-             phoneme ``i`` (``v_statistic="variance"``, the paper's; ``"sd"`` and ``"none"``
-             are offered for comparison), scaled so that the mean of ``v`` is 1. Phonemes with
+``v_i``      ``v``: grows with the spread of ``A_o`` over the observations of phoneme ``i``,
+             scaled so that the mean of ``v`` is 1. The default is the standard deviation
+             (``v_statistic="sd"``); the paper's literal "proportional to the variance" is
+             ``"variance"``, and ``"none"`` sets v = 1. Why the sd: on the sample talker the
+             variance spans 0.14..2.37 and, being squared again in Eq. 3, shrinks the most
+             consistent phonemes towards the mean face so hard that /f/'s nearest becomes /m/;
+             the sd keeps the paper's ordering (more context variation, larger v) and its
+             Table-1 behaviour (/f/-/v/ and /p/-/b/-/m/ mutual neighbours). Phonemes with
              fewer than 3 observations (with 2, both deviate equally from their mean: variance
              0) get the median of the others, and are listed in ``notes``.
 ``D_ij``     ``D``, Eq. 3: ``sum_m sum_n [(v_i P^i_mn - v_j P^j_mn) w_m]^2``, as written.
@@ -378,7 +383,7 @@ def _observations(ids, splits, alignments, trajs, scale, n_samples) -> Observati
 
 
 def build_codebook(project_dir, *, n_samples: int = 5, shape_weight: float = 0.5,
-                   gamma: float | None = None, v_statistic: str = "variance",
+                   gamma: float | None = None, v_statistic: str = "sd",
                    landmarks_source: LandmarksSource = truth_landmarks,
                    progress: ProgressFn | None = None, cancel: CancelFn | None = None) -> Codebook:
     """Build the synthesis codebook of a sample project (not saved; see :meth:`Codebook.save`).
@@ -390,7 +395,8 @@ def build_codebook(project_dir, *, n_samples: int = 5, shape_weight: float = 0.5
     n_samples : ``N``, samples per sub-trajectory (the paper uses 5).
     shape_weight : share of ``w`` given to the shape parameters (the rest to appearance).
     gamma : Eq. 4's ``gamma``; default ``ln 2 / median`` off-diagonal ``D``.
-    v_statistic : ``v`` from the ``"variance"`` of the areas (the paper), ``"sd"`` or ``"none"``.
+    v_statistic : ``v`` from the ``"sd"`` of the areas (default), their ``"variance"`` (the
+        paper's literal wording) or ``"none"`` (see the module docstring).
     landmarks_source : each sentence's frame landmarks (default the ground truth; or a tracker's).
     progress, cancel : see :mod:`core.progress`; cancelling raises ``Cancelled``.
     """

@@ -136,11 +136,20 @@ class FitLevel:
         qs = Q[:, 4:].T.reshape(-1, n, 2) @ np.linalg.inv(Lm).T
         self.model_p_from_c = modes_flat @ qs.reshape(-1, 2 * n).T          # (k_model, k)
         # --- composition helpers (M&B Sec. 4.1.3) ---------------------------------------------
+        # The affine of triangle t of the current warp s0 -> S has the linear part
+        # A_t = [S1 - S0, S2 - S0] [s1 - s0, s2 - s0]^-1, linear in S; averaged over the
+        # triangles around each vertex it is (vertex_map @ S) (2n, 2) read as [v, c, r] = A[r, c].
         e1, e2 = s0[tri[:, 1]] - s0[tri[:, 0]], s0[tri[:, 2]] - s0[tri[:, 0]]
-        self.tri_inv = np.linalg.inv(np.stack([e1, e2], axis=2))             # (t, 2, 2)
+        tri_inv = np.linalg.inv(np.stack([e1, e2], axis=2))                  # (t, 2, 2)
         inc = np.zeros((n, len(tri)))
         inc[tri.ravel(), np.repeat(np.arange(len(tri)), 3)] = 1.0
-        self.vertex_avg = inc / np.maximum(inc.sum(axis=1, keepdims=True), 1.0)  # (n, t)
+        avg = inc / np.maximum(inc.sum(axis=1, keepdims=True), 1.0)         # (n, t)
+        per_tri = np.zeros((len(tri), 2, n))                                 # [t, c, j]
+        for k in range(2):
+            for cc in range(2):
+                np.add.at(per_tri[:, cc], (np.arange(len(tri)), tri[:, k + 1]), tri_inv[:, k, cc])
+                np.add.at(per_tri[:, cc], (np.arange(len(tri)), tri[:, 0]), -tri_inv[:, k, cc])
+        self.vertex_map = np.einsum("vt,tcj->vcj", avg, per_tri).reshape(2 * n, n)
         # --- appearance ------------------------------------------------------------------------
         mask = warp.mask
         C = mean_img.shape[-1]
@@ -226,11 +235,9 @@ class FitLevel:
 
     def vertex_jacobians(self, S: np.ndarray) -> np.ndarray:
         """Linear part of the current piecewise-affine warp s0 -> S (n, 2) averaged over the
-        triangles around each vertex: (n, 2, 2). Used to compose the incremental warp."""
-        tri = self.triangles
-        E = np.stack([S[tri[:, 1]] - S[tri[:, 0]], S[tri[:, 2]] - S[tri[:, 0]]], axis=2)
-        At = np.matmul(E, self.tri_inv)                                        # (t, 2, 2)
-        return (self.vertex_avg @ At.reshape(len(tri), 4)).reshape(-1, 2, 2)
+        triangles around each vertex: (n, 2, 2) ``[v, r, c]``. Used to compose the
+        incremental warp (M&B Sec. 4.1.3)."""
+        return (self.vertex_map @ S).reshape(-1, 2, 2).transpose(0, 2, 1)
 
 
 def pyramid_images(mean_img: np.ndarray, comp_img: np.ndarray, mask: np.ndarray, n_levels: int,

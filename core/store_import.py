@@ -25,12 +25,16 @@ import time
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 import numpy as np
 
 from .alignment import Alignment, Segment, Word
 from .atomic import atomic_write_bytes
+
+if TYPE_CHECKING:
+    from .model import FaceModel
+    from .store import Project
 
 __all__ = ["StoreError", "Media", "ModelRow", "TrackRow", "CodebookRow", "ImportSummary",
            "ProjectContent", "arrays_hash"]
@@ -321,7 +325,7 @@ class ProjectContent:
             raise StoreError(f"{self.directory}: no model {name_or_id!r}")
         return found[0]
 
-    def load_model(self, row: ModelRow | str | int):
+    def load_model(self, row: ModelRow | str | int) -> FaceModel:
         """The :class:`core.model.FaceModel` of a stored model."""
         from .model_io import ModelFormatError, load_model
         row = row if isinstance(row, ModelRow) else self.get_model(row)
@@ -448,7 +452,7 @@ class ProjectContent:
         return ImportSummary(n_media, n_al, n_user, n_truth, round(time.perf_counter() - t0, 3))
 
     @classmethod
-    def create_from_sample(cls, sample_dir: str | os.PathLike):
+    def create_from_sample(cls, sample_dir: str | os.PathLike) -> Project:
         """The project ``sample_dir/project.sqlite`` over a sample folder, created and imported
         on the first call (media referenced relative to it); later calls just open it."""
         root = Path(sample_dir).resolve()

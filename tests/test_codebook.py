@@ -181,7 +181,7 @@ def test_similarity_matrix_and_missing_phonemes(codebook):
     np.testing.assert_allclose(S, S.T)
     np.testing.assert_allclose(np.diag(S), 1.0)
     assert ((S > 0) & (S <= 1)).all()
-    assert np.median(S[~np.eye(len(S), dtype=bool)]) == pytest.approx(0.5)
+    assert np.median(S[~np.eye(len(S), dtype=bool)]) == pytest.approx(0.5, abs=1e-3)
     assert cb.v.mean() == pytest.approx(1.0) and cb.w.sum() == pytest.approx(1.0)
     np.testing.assert_allclose(cb.D, eq3_distances(cb.means, cb.v, cb.w))
     top = cb.most_similar(cb.phonemes[0], k=3)

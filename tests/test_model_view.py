@@ -137,13 +137,28 @@ def test_display_modes_separate_shape_and_appearance(qtbot, view, model):
     view.set_display_mode("appearance")                     # appearance on the mean shape
     q = np.zeros(model.appearance.n_modes)
     q[0] = model.appearance.pca.sd[0]
-    np.testing.assert_array_equal(_shown(view), model.render(view.display_pose, None, q,
-                                                             out_shape=view.out_shape))
+    expect = model.render(view.display_pose, None, q, out_shape=view.out_shape)
+    assert np.abs(_shown(view).astype(int) - expect).max() <= 1   # float summation order
     np.testing.assert_allclose(_overlay(view), model.landmarks(view.display_pose))
     view.set_display_mode("shape")
     assert not np.array_equal(_shown(view), both)
     view.overlay_check.click()
     assert len(view.points.getData()[0]) == 0
+
+
+def test_view_pixels_agree_with_model_render(view, model):
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        bs = rng.uniform(-2, 2, model.shape.n_modes)
+        ba = rng.uniform(-2, 2, model.appearance.n_modes)
+        ba[rng.random(len(ba)) < 0.5] = 0.0
+        view.set_parameters(bs, ba)
+        p, q = view.parameters()
+        np.testing.assert_allclose(p, np.round(bs * STEPS_PER_SD) / STEPS_PER_SD)
+        expect = model.render(view.display_pose, p * model.shape.pca.sd,
+                              q * model.appearance.pca.sd, out_shape=view.out_shape)
+        diff = np.abs(_shown(view).astype(int) - expect)
+        assert diff.max() <= 1 and (diff > 0).mean() < 0.01
 
 
 def test_range_switch_to_three_sd(qtbot, view):
@@ -226,6 +241,13 @@ def test_animate_sweeps_the_selected_mode_and_restores_it(qtbot, view):
                     timeout=5000)
     qtbot.mouseClick(view.animate_button, LEFT)
     assert not view.is_animating() and slider.value() == 0
+    qtbot.mouseClick(view.animate_button, LEFT)
+    qtbot.waitUntil(lambda: slider.value() != 0, timeout=5000)
+    other = view.shape_column.sliders[0]                       # pressing a slider takes over
+    qtbot.mousePress(other, LEFT, pos=other.rect().center())
+    qtbot.mouseRelease(other, LEFT, pos=other.rect().center())
+    assert not view.is_animating() and slider.value() == 0
+    assert view.selected == ("shape", 0) and view.mode_combo.currentText() == "Shape 1"
 
 
 def test_no_model_message_then_model_changed(qtbot, model):

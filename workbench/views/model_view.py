@@ -143,6 +143,7 @@ class ModelView(QtWidgets.QWidget):
         self.display_pose: Similarity | None = None
         self.out_shape = (1, 1)
         self.image: np.ndarray | None = None
+        self._tex_key, self._tex = None, None
         self._anim = QtCore.QTimer(self, interval=40)
         self._anim.timeout.connect(self._animate_step)
         self._anim_phase, self._anim_restore = 0, 0.0
@@ -217,8 +218,8 @@ class ModelView(QtWidgets.QWidget):
             cl.addWidget(col, 1, j)
         self.shape_column.valueChanged.connect(lambda i, v: self._slider_moved("shape", i, v))
         self.app_column.valueChanged.connect(lambda i, v: self._slider_moved("appearance", i, v))
-        self.shape_column.selected.connect(lambda i: self.select_mode("shape", i))
-        self.app_column.selected.connect(lambda i: self.select_mode("appearance", i))
+        self.shape_column.selected.connect(lambda i: self._slider_pressed("shape", i))
+        self.app_column.selected.connect(lambda i: self._slider_pressed("appearance", i))
         right.addWidget(cols)
         self.plot = pg.PlotWidget()
         self.plot.setLabel("left", "variance explained (%)")
@@ -244,7 +245,7 @@ class ModelView(QtWidgets.QWidget):
     def set_model(self, model) -> None:
         """Show ``model`` (a FaceModel, or None): rebuild sliders, plot and the display pose."""
         self.animate(False)
-        self.model = model
+        self.model, self._tex_key = model, None
         self.message.setVisible(model is None)
         self.browser.setVisible(model is not None)
         if model is None:
@@ -326,19 +327,25 @@ class ModelView(QtWidgets.QWidget):
         self.redraw()
 
     def select_mode(self, kind: str, index: int) -> None:
-        """The mode that Animate and Export animation sweep."""
-        self.selected = (kind, int(index))
+        """The mode (``"shape"``/``"appearance"``, 0-based) that Animate and Export sweep."""
+        sel = (kind, int(index))
+        if sel != self.selected:
+            was = self._anim.isActive()
+            self.animate(False)
+            self.selected = sel
+            self.animate(was)
         idx = self.mode_combo.findData(f"{kind}:{int(index)}")
         if idx >= 0 and idx != self.mode_combo.currentIndex():
             self.mode_combo.setCurrentIndex(idx)
 
     def _mode_picked(self, idx: int) -> None:
         data = self.mode_combo.itemData(idx)
-        if data and (sel := (data.split(":")[0], int(data.split(":")[1]))) != self.selected:
-            was = self._anim.isActive()
-            self.animate(False)
-            self.selected = sel
-            self.animate(was)
+        if data:
+            self.select_mode(data.split(":")[0], int(data.split(":")[1]))
+
+    def _slider_pressed(self, kind: str, i: int) -> None:
+        self.animate(False)                    # the user takes the slider over
+        self.select_mode(kind, i)
 
     def _slider_moved(self, kind: str, i: int, sd: float) -> None:
         (self.b_shape if kind == "shape" else self.b_app)[i] = sd
@@ -347,13 +354,32 @@ class ModelView(QtWidgets.QWidget):
 
     # ------------------------------------------------------------------ rendering
     def render_image(self, b_shape=None, b_app=None, mode: str | None = None) -> np.ndarray:
-        """The face for parameters in sd units (default the sliders') and a display mode."""
+        """The face for parameters in sd units (default the sliders') and a display mode.
+
+        Same pixels as ``model.render(display_pose, p, q, out_shape=out_shape)`` (exactly for
+        the mean texture), but the texture ``A0 + sum q_i A_i`` is cached and summed over the
+        non-zero modes only, without BLAS: a shape slider re-warps only, and a busy machine's
+        BLAS thread pool cannot stall a redraw.
+        """
         m, mode = self.model, mode or self.display_mode
         bs = self.b_shape if b_shape is None else np.asarray(b_shape, float)
         ba = self.b_app if b_app is None else np.asarray(b_app, float)
         p = bs * m.shape.pca.sd if mode != "appearance" else None
         q = ba * m.appearance.pca.sd if mode != "shape" else None
-        return m.render(self.display_pose, p, q, out_shape=self.out_shape)
+        img, _ = m.appearance.warp.from_base(self._texture(q), m.landmarks(self.display_pose, p),
+                                             self.out_shape)
+        return (np.clip(img, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+
+    def _texture(self, q) -> np.ndarray:
+        pca = self.model.appearance.pca
+        if q is None or not np.any(q):
+            return pca.mean.reshape(-1, 3)
+        if self._tex_key != q.tobytes():
+            v = pca.mean.copy()
+            for i in np.flatnonzero(q):
+                v += pca.components[i] * q[i]
+            self._tex_key, self._tex = q.tobytes(), v.reshape(-1, 3)
+        return self._tex
 
     def redraw(self) -> None:
         """Render the current parameters into the image item (and the landmark overlay)."""

@@ -254,7 +254,10 @@ class TrainPanel(QtWidgets.QGroupBox):
         self.training_data = training_data
         self.show_dialogs = True
         self.thread: TrainThread | None = None
-        self._t0 = 0.0
+        self._t0, self._project = 0.0, None
+        app = QtWidgets.QApplication.instance()
+        if app is not None:
+            app.aboutToQuit.connect(self.shutdown)
         self.setSizePolicy(QtWidgets.QSizePolicy.Policy.Preferred,
                            QtWidgets.QSizePolicy.Policy.Maximum)
         h = QtWidgets.QHBoxLayout(self)
@@ -301,6 +304,7 @@ class TrainPanel(QtWidgets.QGroupBox):
         if data is None and project is None:
             self.error("Open a project first: training needs its annotated frames")
             return False
+        self._project = project
         self.thread = TrainThread(settings, None if data else project, data, self)
         self.thread.progress.connect(self._on_progress)
         self.thread.succeeded.connect(self._on_trained)
@@ -328,6 +332,8 @@ class TrainPanel(QtWidgets.QGroupBox):
 
     def _on_trained(self, model, note: str) -> None:
         project, row = self.session.project, None
+        if project is not self._project:      # the project was closed or changed meanwhile
+            project = None
         name = f"{model.metadata.get('scheme')} {time.strftime('%Y-%m-%d %H:%M:%S')}"
         if project is not None:
             taken, base, k = {r.name for r in project.models()}, name, 2

@@ -1,0 +1,134 @@
+"""Benchmark core.fit: inverse-compositional AAM fitting speed and convergence.
+
+Run from the repository root: ``python -m bench.bench_fit``. Prints JSON lines:
+
+* ``fit_<algorithm>``: median ms per fit, ``fits_per_s``, ``ms_per_iter`` and mean iterations
+  for "project-out", "simultaneous" and "alternating" (2 levels, greyscale, eps 1e-3 px, max
+  30 iterations per level) on a 68-point model of ~9,500 grey reference pixels, from the
+  test-style perturbed starts (5% of the face width translation, 5% scale, 5 degrees, 0.5 sd
+  of shape noise) on held-out frames. Goal: >= 300 fits/s for project-out (menpofit's
+  project-out IC takes ~30 ms per fit, 11 iterations, on a 9,000-pixel grey 68-point model on
+  this machine -- quoted from the project's REFERENCE notes, not measured here).
+* ``convergence_<algorithm>``: Matthews & Baker-style convergence rates: the percentage of
+  trials whose final mean point error is < 1.5 px, against the point-to-point RMS distance of
+  the starting shape from the truth (multiples 0.5, 1, 2, 3, 4 of 2.5% of the face width).
+
+Each figure carries the machine's load average: on a busy 2-core machine multithreaded BLAS
+spins and the per-fit times grow several-fold.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+
+import numpy as np
+
+from bench._harness import report, time_call
+from core.align import Similarity
+from core.examples import astronaut_face, perturbed_set
+from core.fit import AAMFitter
+from core.model import FaceModel
+
+ALGOS = ("project-out", "simultaneous", "alternating")
+MULTIPLES = (0.5, 1.0, 2.0, 3.0, 4.0)
+
+
+def _model(target_pixels: int = 9500):
+    image, shape, scheme = astronaut_face()
+    images, shapes = perturbed_set(image, shape, n=40, seed=3)
+    res = float(np.ptp(shape[:, 0]))
+    model = None
+    for _ in range(3):          # reference resolution giving ~target_pixels pixels
+        model = FaceModel.train(images, shapes, scheme=scheme, resolution=res)
+        res *= np.sqrt(target_pixels / model.appearance.n_pixels)
+    test_images, test_shapes = perturbed_set(image, shape, n=20, seed=99)
+    return model, test_images, test_shapes, float(np.ptp(shape[:, 0]))
+
+
+def _test_start(model, gt, rng, width):
+    pose, p = model.shape.project(gt)
+    shp = model.landmarks(pose, p + rng.normal(size=p.shape) * model.shape.pca.sd * 0.5)
+    c = shp.mean(axis=0)
+    ang = rng.uniform(0, 2 * np.pi)
+    shift = rng.uniform(0, 0.05) * width * np.array([np.cos(ang), np.sin(ang)])
+    T = Similarity(1 + rng.uniform(-0.05, 0.05), np.radians(rng.uniform(-5, 5)))
+    return T.apply(shp - c) + c + shift
+
+
+def _start_at_rms(model, gt, rng, width, rms):
+    """A similarity + shape perturbation of ``gt`` scaled to point-to-point RMS ``rms`` px."""
+    pose, p = model.shape.project(gt)
+    shp = model.landmarks(pose, p + rng.normal(size=p.shape) * model.shape.pca.sd)
+    c = shp.mean(axis=0)
+    T = Similarity(1 + rng.normal(0, 0.05), rng.normal(0, np.radians(5)),
+                   *rng.normal(0, 0.05 * width, 2))
+    d = T.apply(shp - c) + c - gt
+    return gt + d * (rms / np.sqrt(np.mean(np.sum(d * d, axis=1))))
+
+
+def _point_error(a, b) -> float:
+    return float(np.linalg.norm(a - b, axis=1).mean())
+
+
+def main() -> None:
+    model, imgs, gts, width = _model()
+    info = dict(n_pixels=model.appearance.n_pixels, n_points=model.n_points,
+                shape_modes=model.shape.n_modes, appearance_modes=model.appearance.n_modes,
+                greyscale=True, n_levels=2, eps_px=1e-3, max_iters=30)
+    rng = np.random.default_rng(0)
+    jobs = [(imgs[i], _test_start(model, gts[i], rng, width), gts[i]) for i in range(len(imgs))]
+    for algo in ALGOS:
+        t0 = time.perf_counter()
+        f = AAMFitter(model, algorithm=algo)
+        build = time.perf_counter() - t0
+        results = [f.fit(img, s0) for img, s0, _ in jobs]
+        iters = [r.n_iters for r in results]
+        ok = np.mean([_point_error(r.landmarks, gt) < 1.5 for r, (_, _, gt) in zip(results, jobs)])
+        k = [0]
+
+        def one():
+            img, s0, _ = jobs[k[0] % len(jobs)]
+            k[0] += 1
+            return f.fit(img, s0)
+        secs = time_call(one, runs=3 * len(jobs), warmup=len(jobs) // 2)
+        t0 = time.perf_counter()
+        n_it = 0
+        for img, s0, _ in jobs:
+            n_it += f.fit(img, s0).n_iters
+        per_iter = (time.perf_counter() - t0) / n_it
+        med = float(np.median(secs))
+        extra = dict(info, algorithm=algo, fits_per_s=round(1.0 / med, 1),
+                     ms_per_iter=round(per_iter * 1e3, 4), mean_iters=round(float(np.mean(iters)), 2),
+                     level_pixels=[lv.n_pixels for lv in f.levels], success_rate=round(float(ok), 3),
+                     build_s=round(build, 3), load_avg_1min=round(os.getloadavg()[0], 2))
+        if algo == "project-out":
+            extra.update(goal_fits_per_s=300, menpofit_reference_ms=30.0)
+        report(f"fit_{algo}", secs, **extra)
+    # --- convergence rate vs perturbation magnitude (Matthews & Baker 2004, Fig. 7 style) ----
+    base = 0.025 * width
+    n_trials = 40
+    for algo in ALGOS:
+        f = AAMFitter(model, algorithm=algo)
+        rates, flagged, mean_iters = [], [], []
+        for mult in MULTIPLES:
+            rng = np.random.default_rng(1)
+            ok = conv = its = 0
+            for t in range(n_trials):
+                i = t % len(imgs)
+                r = f.fit(imgs[i], _start_at_rms(model, gts[i], rng, width, mult * base))
+                ok += _point_error(r.landmarks, gts[i]) < 1.5
+                conv += r.converged
+                its += r.n_iters
+            rates.append(round(100.0 * ok / n_trials, 1))
+            flagged.append(round(100.0 * conv / n_trials, 1))
+            mean_iters.append(round(its / n_trials, 1))
+        print(json.dumps(dict(name=f"convergence_{algo}", unit="% trials < 1.5 px",
+                              start_rms_px=[round(m * base, 2) for m in MULTIPLES],
+                              multiples_of_base=list(MULTIPLES), base_px=round(base, 3),
+                              converged_pct=rates, flagged_converged_pct=flagged,
+                              mean_iters=mean_iters, trials=n_trials, **info)), flush=True)
+
+
+if __name__ == "__main__":
+    main()
