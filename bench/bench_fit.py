@@ -11,7 +11,10 @@ Run from the repository root: ``python -m bench.bench_fit``. Prints JSON lines:
   this machine -- quoted from the project's REFERENCE notes, not measured here).
 * ``convergence_<algorithm>``: Matthews & Baker-style convergence rates: the percentage of
   trials whose final mean point error is < 1.5 px, against the point-to-point RMS distance of
-  the starting shape from the truth (multiples 0.5, 1, 2, 3, 4 of 2.5% of the face width).
+  the starting shape from the truth (multiples 0.5, 1, 2, 3, 4, 5, 6 of 4% of the face
+  width, ~3.6 px; the perturbation is a random similarity plus 1 sd of shape noise per mode,
+  rescaled to that RMS). ``flagged_converged_pct`` is how often the fitter itself reported
+  convergence.
 
 Each figure carries the machine's load average: on a busy 2-core machine multithreaded BLAS
 spins and the per-fit times grow several-fold.
@@ -31,7 +34,7 @@ from core.fit import AAMFitter
 from core.model import FaceModel
 
 ALGOS = ("project-out", "simultaneous", "alternating")
-MULTIPLES = (0.5, 1.0, 2.0, 3.0, 4.0)
+MULTIPLES = (0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
 
 
 def _model(target_pixels: int = 9500):
@@ -106,7 +109,7 @@ def main() -> None:
             extra.update(goal_fits_per_s=300, menpofit_reference_ms=30.0)
         report(f"fit_{algo}", secs, **extra)
     # --- convergence rate vs perturbation magnitude (Matthews & Baker 2004, Fig. 7 style) ----
-    base = 0.025 * width
+    base = 0.04 * width
     n_trials = 40
     for algo in ALGOS:
         f = AAMFitter(model, algorithm=algo)

@@ -26,20 +26,46 @@ def _cmd_train(args) -> int:
     from .model import FaceModel
     from .progress import console_progress
 
+    from .dataset import project_training_data
+    from .store import Project
+
     scheme = get_scheme(args.scheme) if args.scheme else None
-    data = load_annotated_folder(args.source, scheme)
+    src = Path(args.source)
+    progress = None if args.quiet else console_progress()
+    project = None
+    if Project.is_project(src) or (src / "project.json").exists():
+        project = Project.open(src) if Project.is_project(src) else Project.create_from_sample(src)
+        scheme = scheme or get_scheme("ibug68")
+        images, shapes, names, skipped = project_training_data(project, scheme)
+        if len(images) < 2:
+            project.close()
+            raise CommandError(f"{src}: needs at least two fully annotated frames, has {len(images)}")
+    else:
+        if args.output is None:
+            raise CommandError("-o MODEL.npz is required when SOURCE is a folder of images")
+        data = load_annotated_folder(src, scheme)
+        images, shapes, names, scheme = data.images, data.shapes, data.names, data.scheme
+        skipped = {"unannotated images": data.skipped} if data.skipped else {}
     sv = args.shape_variance if args.shape_variance is not None else args.variance
     av = args.appearance_variance if args.appearance_variance is not None else args.variance
-    progress = None if args.quiet else console_progress()
-    model = FaceModel.train(
-        data.images, data.shapes, scheme=data.scheme, shape_variance=sv, appearance_variance=av,
-        max_shape_modes=args.max_shape_modes, max_appearance_modes=args.max_appearance_modes,
-        resolution=args.resolution, names=data.names, progress=progress,
-        provenance={"source": str(Path(args.source).resolve()), "command": "workbench train"})
-    model.save(args.output)
+    try:
+        model = FaceModel.train(
+            images, shapes, scheme=scheme, shape_variance=sv, appearance_variance=av,
+            max_shape_modes=args.max_shape_modes, max_appearance_modes=args.max_appearance_modes,
+            resolution=args.resolution, names=names, progress=progress,
+            provenance={"source": str(src.resolve()), "command": "workbench train"})
+        if args.output:
+            model.save(args.output)
+        if project is not None:
+            row = project.add_model(model, args.name or f"{scheme.name}-{len(images)}-frames")
+    finally:
+        if project is not None:
+            project.close()
     summary = model.summary()
-    summary["output"] = str(args.output)
-    summary["skipped_unannotated"] = data.skipped
+    summary["output"] = str(args.output or "")
+    if project is not None:
+        summary["project_model"] = row.name
+    summary["skipped"] = skipped
     _print_summary(summary, args.json)
     return 0
 
@@ -48,7 +74,7 @@ def _print_summary(summary: dict, as_json: bool) -> None:
     if as_json:
         print(json.dumps(summary, indent=1))
         return
-    print(f"model: {summary.get('output', '')}")
+    print(f"model: {summary.get('output') or summary.get('project_model', '')}")
     print(f"scheme {summary['scheme']}, {summary['n_points']} points, {summary['n_triangles']} "
           f"triangles, trained on {summary['n_frames']} frames")
     for kind in ("shape", "appearance"):
@@ -162,8 +188,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "visual speech synthesis (Theobald et al. 2004).")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     t = sub.add_parser("train", help="train a shape + appearance model from annotated images")
-    t.add_argument("source", help="folder of images with .pts / .ljson / .csv files beside them")
-    t.add_argument("-o", "--output", required=True, help="model file to write (.npz)")
+    t.add_argument("source", help="a project (its manual and corrected landmarks; the model is "
+                                  "stored in it), or a folder of images with .pts / .ljson / "
+                                  ".csv files beside them")
+    t.add_argument("-o", "--output", help="model file to write (.npz); required for folders")
+    t.add_argument("--name", help="name of the model in the project")
     t.add_argument("--variance", type=float, default=0.95,
                    help="variance fraction kept by both models (default 0.95)")
     t.add_argument("--shape-variance", type=float, help="override --variance for shape")
@@ -224,6 +253,7 @@ def run(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
     from .model import ModelError
     from .model_io import ModelFormatError
     from .progress import Cancelled
+    from .store_import import StoreError
 
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
@@ -232,7 +262,7 @@ def run(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except (CommandError, DatasetError, LandmarkFormatError, SchemeError, ModelError,
-            ModelFormatError, FestivalError, FileNotFoundError, PermissionError) as exc:
+            ModelFormatError, FestivalError, StoreError, FileNotFoundError, PermissionError) as exc:
         print(f"workbench {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except Cancelled:
@@ -241,6 +271,8 @@ def run(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"workbench {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. piped into head
+        return 0
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -13,9 +13,11 @@ import cv2
 import numpy as np
 
 from .formats import LandmarkFormatError, read_landmarks
-from .landmarks import Scheme, scheme_for_point_count
+from .landmarks import Scheme, get_scheme, scheme_for_point_count
+from .progress import Reporter
 
-__all__ = ["AnnotatedSet", "DatasetError", "load_annotated_folder", "read_image", "IMAGE_EXTENSIONS"]
+__all__ = ["AnnotatedSet", "DatasetError", "load_annotated_folder", "read_image", "IMAGE_EXTENSIONS",
+           "to_scheme", "project_training_data"]
 
 IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 LANDMARK_SUFFIXES = (".pts", ".ljson", ".json", ".csv")
@@ -114,3 +116,41 @@ def load_annotated_folder(folder: str | Path, scheme: Scheme | None = None) -> A
     if not images:
         raise DatasetError(f"{folder}: no image has a landmark file (.pts, .ljson or .csv) beside it")
     return AnnotatedSet(images, np.stack(shapes), names, scheme, skipped)
+
+
+def to_scheme(points: np.ndarray, source: str | None, scheme: Scheme) -> np.ndarray | None:
+    """``points`` annotated with scheme ``source`` as ``scheme`` points, or None if impossible."""
+    points = np.asarray(points, dtype=float)
+    if (source in (None, "", scheme.name)) and len(points) == scheme.n_points:
+        return points
+    if scheme.source is not None and source in (None, "", scheme.source[0]) \
+            and len(points) == len(get_scheme(scheme.source[0]).point_names):
+        return scheme.from_source(points)
+    return None
+
+
+def project_training_data(project, scheme: Scheme, rep: Reporter | None = None):
+    """(images, shapes, names, skipped) from ``project``'s user landmark sets.
+
+    Frames with unplaced (NaN) points or landmarks of another scheme are skipped and counted
+    in ``skipped`` (a dict reason -> count). ``rep`` reports progress and checks cancellation.
+    """
+    rep = rep or Reporter()
+    media = {m.id: m for m in project.media()}
+    rows = list(project.iter_landmarks(kind="user"))
+    images, shapes, names = [], [], []
+    skipped = {"unplaced points": 0, "another scheme": 0}
+    for k, row in enumerate(rows):
+        rep.step(k / max(len(rows), 1), f"reading annotated frame {k + 1}/{len(rows)}")
+        if not np.isfinite(row.points).all():
+            skipped["unplaced points"] += 1
+            continue
+        pts = to_scheme(row.points, row.scheme, scheme)
+        if pts is None:
+            skipped["another scheme"] += 1
+            continue
+        m = media[row.media_id]
+        images.append(project.read_frame(m, row.frame))
+        shapes.append(pts)
+        names.append(f"{m.name}:{row.frame}")
+    return images, shapes, names, {k: v for k, v in skipped.items() if v}

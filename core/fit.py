@@ -34,12 +34,21 @@ least squares (exactly the projection onto ``s*_1..s*_4``) and the shape paramet
 projection onto the orthonormal modes in the similarity-normalised frame, iterated to
 convergence (two or three passes). With fixed points that projection is weighted.
 
+Shape limits, levels, image
+---------------------------
+Without fixed points, the shape coefficients are clipped to +-3 standard deviations of the
+training set after every projection (the model's legal range; it stops a bad start from
+folding the mesh). Level k samples the image reduced by ``2**d`` (cv2.resize INTER_AREA,
+``d`` chosen so that the face is about the size of that level's reference frame), cropped to
+a face width around the start; a coarse level stops when no vertex moves more than 0.1 px of
+its reduced image. The fitter keeps no per-fit state: one instance may serve several threads.
+
 User-fixed points (``fixed=``)
 ------------------------------
 The fixed vertices are set to their positions in the starting shape and again after every
 update, before the projection, and the projection gives them a weight of ``1e6`` against 1
 for the free points, so the model shape passes through them whenever the (4 + k) degrees of
-freedom allow (a few points: to well under 0.1 px). ``FitResult.landmarks`` then has the fixed
+freedom allow (a few points: to well under 0.1 px); the +-3 sd limit is not applied then. ``FitResult.landmarks`` then has the fixed
 rows replaced by the given positions exactly; ``model.landmarks(result.pose, result.p)`` is
 the model shape itself.
 """
@@ -51,7 +60,7 @@ import cv2
 import numpy as np
 
 from .align import Similarity
-from .fit_basis import LUMA, FitLevel, extend_outside, pyramid_images
+from .fit_basis import LUMA, FitLevel, extend_outside, mv, pyramid_images, vm
 from .model import FaceModel
 from .warp import PiecewiseAffineWarp
 
@@ -59,7 +68,8 @@ __all__ = ["AAMFitter", "FitResult", "fit_error", "ALGORITHMS"]
 
 ALGORITHMS = ("project-out", "simultaneous", "alternating")
 _FIX_WEIGHT = 1e6      # projection weight of a user-fixed vertex (free vertices: 1)
-_COARSE_EPS = 0.05     # px of the level's image: stop threshold of the coarser levels
+_CLAMP_SD = 3.0        # shape coefficients are kept within +-3 sd (not with fixed points)
+_COARSE_EPS = 0.1      # px of the level's image: stop threshold of the coarser levels
 
 
 @dataclass
@@ -80,7 +90,8 @@ class FitResult:
     n_iters : iterations over all levels.
     converged : the finest level stopped on a small update (max vertex movement < ``eps``
         image px) before the iteration cap, without diverging.
-    level_iters : iterations per level, in fitting order (coarsest first).
+    level_iters : iterations per level, in fitting order (coarsest first); 0 for the finer
+        levels skipped after a divergence.
     """
 
     landmarks: np.ndarray
@@ -143,7 +154,7 @@ class AAMFitter:
         False fits the three RGB channels.
     max_iters : iteration cap per level.
     eps : stop when no vertex moves more than this many image pixels in an iteration (finest
-        level; coarser levels stop at ``max(eps, 0.05)`` px of their reduced image).
+        level; coarser levels stop at ``max(eps, 0.1)`` px of their reduced image).
     n_shape, n_appearance : how many of the model's shape / appearance modes to fit with
         (default all).
 
@@ -182,8 +193,9 @@ class AAMFitter:
         comp_img = np.zeros((m,) + mask.shape + (C,), np.float32)
         comp_img[:, mask] = comps
         mean_img, comp_img = extend_outside(mean_img, mask), extend_outside(comp_img, mask)
-        modes = model.shape.modes[: self.n_shape]
-        self.levels = [FitLevel(warp0, model.reference, modes, mean_img, comp_img, algorithm, 1.0)]
+        modes, sd = model.shape.modes[: self.n_shape], model.shape.pca.sd[: self.n_shape]
+        self.levels = [FitLevel(warp0, model.reference, modes, mean_img, comp_img, algorithm, 1.0,
+                                sd)]
         if self.n_levels > 1:
             pad = 2 ** (self.n_levels - 1)
             pyr = pyramid_images(mean_img, comp_img, mask, self.n_levels, pad)
@@ -195,7 +207,8 @@ class AAMFitter:
                 mean_k, comp_k = pyr[k]
                 warp_k = PiecewiseAffineWarp(ref_k.apply(mean_shape), model.triangles,
                                              mean_k.shape[:2])
-                self.levels.append(FitLevel(warp_k, ref_k, modes, mean_k, comp_k, algorithm, f))
+                self.levels.append(FitLevel(warp_k, ref_k, modes, mean_k, comp_k, algorithm, f,
+                                            sd))
 
     # ------------------------------------------------------------------------------------------
     def _initial_shape(self, initial) -> np.ndarray:
@@ -237,6 +250,8 @@ class AAMFitter:
             fpos = np.asarray(fixed[1], float).reshape(-1, 2)
             if fmask.shape != (len(S),) or fpos.shape != S.shape:
                 raise ValueError("fixed must be (mask (n,) bool, positions (n, 2))")
+            if not np.isfinite(fpos[fmask]).all():
+                raise ValueError("fixed positions must be finite where the mask is set")
             if not fmask.any():
                 fmask = fpos = None
             else:
@@ -281,10 +296,10 @@ class AAMFitter:
             S = (state[3] + 0.5) * z - 0.5 + origin
             if div:
                 diverged = True
+                level_iters += [0] * k          # the finer levels were not run
                 break
             converged = ok
-        # final error at the finest level (or where the fit stopped)
-        lev = self.levels[0] if not diverged else lev
+        # final error at the finest level (or at the level where the fit diverged)
         if np.isfinite(S).all():
             errors.append(self._error(lev, feats[d], state[3])[0])
         else:
@@ -297,8 +312,10 @@ class AAMFitter:
         landmarks = S.copy()
         if fmask is not None:
             landmarks[fmask] = fpos[fmask]
-        if np.isfinite(landmarks).all():
-            q = self.model.appearance.project(image, landmarks)
+        if np.isfinite(landmarks).all():     # = model.appearance.project, without BLAS
+            pca = self.model.appearance.pca
+            a = self.model.appearance.sample(image, landmarks).astype(pca.components.dtype)
+            q = mv(pca.components, a - pca.mean).astype(float)
         else:
             q = np.full(self.model.appearance.n_modes, np.nan)
         return FitResult(landmarks=landmarks, pose=pose, p=p, q=q, errors=errors,
@@ -316,11 +333,11 @@ class AAMFitter:
         e0 -= lev.A0
         m = lev.n_appearance
         if stacked is None:
-            lam, extra = lev.A @ e0, None
+            lam, extra = mv(lev.A, e0), None
         else:
-            both = stacked @ e0
+            both = mv(stacked, e0)
             extra, lam = both[: len(both) - m], both[len(both) - m:]
-        r2 = float(np.dot(e0.astype(np.float64), e0)) - float(np.dot(lam, lam))
+        r2 = float(np.dot(e0, e0)) - float(np.dot(lam, lam))
         return float(np.sqrt(max(r2, 0.0) / len(e0))), e0, lam, extra
 
     @staticmethod
@@ -364,7 +381,10 @@ class AAMFitter:
             return (np.eye(2), np.zeros(2), np.zeros(lev.n_shape), S), 0, False, True
         M, t = _procrustes(lev.s0, S)
         scale0 = float(np.sqrt(abs(np.linalg.det(M))))
+        lim = None if fixed is not None or _CLAMP_SD is None else _CLAMP_SD * lev.shape_sd
         M, t, c = self._project(lev, S, M, t, P)
+        if lim is not None:
+            c = np.clip(c, -lim, lim)
         S = self._shape(lev, M, t, c)
         lam = None
         algo, additive = self.algorithm, self._update == "additive"
@@ -376,12 +396,12 @@ class AAMFitter:
             else:
                 if algo == "alternating" or lam is None:
                     lam = lam_best.astype(np.float64)
-                e = e0 - lam.astype(np.float32) @ lev.A
+                e = e0 - vm(lam.astype(np.float32), lev.A)
                 g = lev.template_gradient(lam)
                 b_p = lev.sd_times(g, e)
                 H, Cm = lev.hessian_terms(lam, g)
                 if algo == "simultaneous":
-                    b_l = (lev.A @ e).astype(np.float64)
+                    b_l = lam_best - lam          # = A e, the rows of A being orthonormal
                     dc = np.linalg.solve(H - Cm.T @ Cm, b_p - Cm.T @ b_l)
                     lam = lam + (b_l - Cm @ dc)
                 else:
@@ -398,6 +418,8 @@ class AAMFitter:
                 if fixed is not None:
                     S_new[fixed[0]] = fixed[1][fixed[0]]
                 M, t, c = self._project(lev, S_new, M, t, P)
+            if lim is not None:
+                c = np.clip(c, -lim, lim)
             S_next = self._shape(lev, M, t, c)
             move = float(np.max(np.abs(S_next - S))) if np.isfinite(S_next).all() else np.inf
             scale = float(np.sqrt(abs(np.linalg.det(M)))) if np.isfinite(M).all() else 0.0

@@ -27,8 +27,12 @@ Notation (Matthews & Baker 2004, "Active Appearance Models Revisited", IJCV 60(2
   SIC): the steepest-descent images for the template ``A0 + sum_i lambda_i A_i`` are
   ``SD(lambda) = sum_i lt_i SD_i`` with ``lt = (1, lambda)`` and ``SD_i = G_i . J``, so the
   Hessian ``SD^T SD = sum_ij lt_i lt_j K_ij`` and the cross term ``A SD = sum_i lt_i L_i`` are
-  quadratic / linear in ``lambda``: ``K`` ((m+1)^2, nq^2) and ``L`` (m+1, m, nq) are
-  precomputed when they fit in memory, else formed per iteration.
+  quadratic / linear in ``lambda``: ``K_ij = SD_i^T SD_j`` (packed by symmetry: pairs i <= j,
+  entries a <= b) and ``L_i = A SD_i`` are precomputed when they fit in memory
+  (``n_feat (m+1) nq <= 2.5e7``), else formed per iteration.
+
+The per-iteration matrix-vector products use :func:`mv` / :func:`vm` (``np.einsum``) rather
+than BLAS, see :func:`mv`.
 """
 from __future__ import annotations
 
@@ -39,10 +43,24 @@ from scipy.ndimage import distance_transform_edt
 from .align import Similarity
 from .warp import PiecewiseAffineWarp
 
-__all__ = ["LUMA", "FitLevel", "similarity_basis", "extend_outside", "pyramid_images"]
+__all__ = ["LUMA", "FitLevel", "similarity_basis", "extend_outside", "pyramid_images", "mv", "vm"]
 
 LUMA = np.array([0.299, 0.587, 0.114])   # ITU-R BT.601, as cv2.COLOR_RGB2GRAY
 _MAX_K_ELEMENTS = 25_000_000            # n_feat * (m+1) * nq above which K is not precomputed
+
+
+def mv(M: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``M @ v`` by ``np.einsum`` (single-threaded C loop, no BLAS).
+
+    The per-iteration products are matrix-vector products of a few hundred thousand
+    elements: on a busy 2-core machine multithreaded OpenBLAS GEMV was measured 5-130x slower
+    than single-threaded, while einsum stays within ~2x of the best case."""
+    return np.einsum("ij,j->i", M, v)
+
+
+def vm(v: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """``v @ M`` by ``np.einsum`` (see :func:`mv`)."""
+    return np.einsum("i,ij->j", v, M)
 
 
 def similarity_basis(s0: np.ndarray) -> np.ndarray:
@@ -98,11 +116,12 @@ class FitLevel:
         orthonormal: they are re-orthonormalised here over the mask pixels).
     algorithm : "project-out", "simultaneous" or "alternating" (what to precompute).
     scale : this level's pixels per level-0 reference pixel (1, 0.5, 0.25, ...).
+    shape_sd : (k,) standard deviations of the model-frame shape parameters (for limits).
     """
 
     def __init__(self, warp: PiecewiseAffineWarp, frame_from_model: Similarity,
                  shape_modes: np.ndarray, mean_img: np.ndarray, comp_img: np.ndarray,
-                 algorithm: str, scale: float):
+                 algorithm: str, scale: float, shape_sd: np.ndarray | None = None):
         self.warp, self.scale, self.algorithm = warp, float(scale), algorithm
         self.frame_from_model = frame_from_model
         s0 = np.asarray(warp.base_points, dtype=float)
@@ -135,6 +154,9 @@ class FitLevel:
         modes_flat = np.asarray(shape_modes, float).reshape(len(shape_modes), 2 * n)
         qs = Q[:, 4:].T.reshape(-1, n, 2) @ np.linalg.inv(Lm).T
         self.model_p_from_c = modes_flat @ qs.reshape(-1, 2 * n).T          # (k_model, k)
+        # standard deviation of each shape coefficient, reference pixels of this level
+        sd = np.ones(self.n_shape) * np.inf if shape_sd is None else np.asarray(shape_sd, float)
+        self.shape_sd = sd[: self.n_shape] * frame_from_model.scale
         # --- composition helpers (M&B Sec. 4.1.3) ---------------------------------------------
         # The affine of triangle t of the current warp s0 -> S has the linear part
         # A_t = [S1 - S0, S2 - S0] [s1 - s0, s2 - s0]^-1, linear in S; averaged over the
@@ -173,7 +195,7 @@ class FitLevel:
         bary = warp.bary.astype(np.float64)
         J = np.einsum("pk,pkdc->pdc", bary, Qv[warp.vertex_index])            # (n_pix, 2, nq)
         self.J = np.ascontiguousarray(J, dtype=np.float32)
-        self.J_flat = self.J.reshape(self.n_pixels * 2, self.n_params)
+        self.J_T = np.ascontiguousarray(self.J.reshape(self.n_pixels * 2, self.n_params).T)
         nq = self.n_params
         if algorithm == "project-out":
             SD = np.einsum("pcd,pdk->pck", G0.astype(np.float64), J).reshape(n_feat, nq)
@@ -204,32 +226,48 @@ class FitLevel:
                 SD_all += np.einsum("ipc,pk->pcik", Gt[..., d], self.J[:, d], optimize=True)
             SD_all = SD_all.reshape(n_feat, (m + 1) * nq)
             K = (SD_all.T @ SD_all).astype(np.float64).reshape(m + 1, nq, m + 1, nq)
-            self.K2 = np.ascontiguousarray(K.transpose(0, 2, 1, 3).reshape((m + 1) ** 2, nq * nq))
-            L = (self.A @ SD_all).astype(np.float64).reshape(m, m + 1, nq)
-            self.L = np.ascontiguousarray(L.transpose(1, 0, 2))               # (m+1, m, nq)
+            K = K.transpose(0, 2, 1, 3)                                          # [i, j, a, b]
+            # H = sum_ij lt_i lt_j K_ij is symmetric in (i, j) and in (a, b): keep i <= j
+            # (K_ij + K_ji off the diagonal) and a <= b only, a quarter of the products
+            ii, jj = np.triu_indices(m + 1)
+            self._ab = np.triu_indices(nq)
+            Ks = K[ii, jj] + np.where((ii != jj)[:, None, None], K[jj, ii], 0.0)
+            self._ij = (ii, jj)
+            # float32 halves the memory traffic per iteration (the products are bandwidth
+            # bound); the Schur complement H - C^T C keeps ~6 significant digits
+            self.K2 = np.ascontiguousarray(Ks[:, self._ab[0], self._ab[1]], dtype=np.float32)
+            L = (self.A @ SD_all).reshape(m, m + 1, nq)
+            self.L = np.ascontiguousarray(L.transpose(1, 0, 2).reshape(m + 1, m * nq),
+                                          dtype=np.float32)
 
     # --- per-iteration algebra ------------------------------------------------------------------
     def template_gradient(self, lam: np.ndarray) -> np.ndarray:
         """Gradient of ``A0 + sum_i lam_i A_i`` at the mask pixels: (n_pix, C, 2) float32."""
         if self.n_appearance == 0:
             return self.G0
-        return self.G0 + (lam.astype(np.float32) @ self.G_flat).reshape(self.G0.shape)
+        return self.G0 + vm(lam.astype(np.float32), self.G_flat).reshape(self.G0.shape)
 
     def sd_times(self, grad: np.ndarray, e: np.ndarray) -> np.ndarray:
         """``SD(lambda)^T e`` (nq,) for the template gradient ``grad`` (n_pix, C, 2) and an
         error image ``e`` (n_feat,): ``J^T (sum_c grad_c e_c)`` without forming SD."""
-        ge = np.einsum("pcd,pc->pd", grad, e.reshape(self.n_pixels, self.n_channels))
-        return ge.reshape(-1) @ self.J_flat
+        if self.n_channels == 1:
+            ge = grad[:, 0, :] * e[:, None]
+        else:
+            ge = np.einsum("pcd,pc->pd", grad, e.reshape(self.n_pixels, self.n_channels))
+        return mv(self.J_T, ge.reshape(-1))
 
     def hessian_terms(self, lam: np.ndarray, grad: np.ndarray | None = None
                       ) -> tuple[np.ndarray, np.ndarray]:
         """``(SD^T SD (nq, nq), A SD (m, nq))`` for the template of ``lam`` (m,), from the
         precomputed quadratic forms, or from ``grad`` (n_pix, C, 2) when they were too big."""
-        nq = self.n_params
+        nq, m = self.n_params, self.n_appearance
         if self.K2 is not None:
-            lt = np.r_[1.0, lam]
-            H = (np.outer(lt, lt).reshape(-1) @ self.K2).reshape(nq, nq)
-            return H, np.tensordot(lt, self.L, axes=1)
+            lt = np.r_[1.0, lam].astype(np.float32)
+            upper = vm(lt[self._ij[0]] * lt[self._ij[1]], self.K2)
+            H = np.empty((nq, nq))
+            H[self._ab] = upper
+            H.T[self._ab] = upper
+            return H, vm(lt, self.L).reshape(m, nq).astype(np.float64)
         SD = np.einsum("pcd,pdk->pck", grad, self.J).reshape(-1, nq)
         return (SD.T @ SD).astype(np.float64), (self.A @ SD).astype(np.float64)
 

@@ -38,12 +38,16 @@ class Reporter:
         return Reporter(self.progress, self.cancel, self.start + span * start, self.start + span * end)
 
 
-def console_progress(stream=sys.stderr, width: int = 30) -> ProgressFn:
-    """A text progress bar for the command line (redraws in place on a terminal)."""
+def console_progress(stream=None, width: int = 30) -> ProgressFn:
+    """A text progress bar for the command line (redraws in place on a terminal).
+
+    ``stream`` defaults to the ``sys.stderr`` of the moment of each call.
+    """
     last = [-1]
-    tty = hasattr(stream, "isatty") and stream.isatty()
 
     def show(fraction: float, message: str) -> None:
+        out = stream or sys.stderr
+        tty = hasattr(out, "isatty") and out.isatty()
         pct = int(round(fraction * 100))
         if pct == last[0] and fraction < 1.0:
             return
@@ -52,9 +56,9 @@ def console_progress(stream=sys.stderr, width: int = 30) -> ProgressFn:
         bar = "#" * filled + "-" * (width - filled)
         line = f"[{bar}] {pct:3d}% {message}"
         if tty:
-            stream.write("\r" + line[:100].ljust(100) + ("\n" if fraction >= 1.0 else ""))
+            out.write("\r" + line[:100].ljust(100) + ("\n" if fraction >= 1.0 else ""))
         elif pct % 10 == 0 or fraction >= 1.0:
-            stream.write(line + "\n")
-        stream.flush()
+            out.write(line + "\n")
+        out.flush()
 
     return show

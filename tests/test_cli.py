@@ -41,7 +41,7 @@ def test_train_json_and_mouth_scheme_from_ibug_files(folder, tmp_path, capsys):
                  "--variance", "0.9"]) == 0
     s = json.loads(capsys.readouterr().out)
     assert s["scheme"] == "mouth38" and s["n_points"] == 38
-    assert s["skipped_unannotated"] == ["unlabelled.png"]
+    assert s["skipped"] == {"unannotated images": ["unlabelled.png"]}
     assert sum(s["shape_explained"]) >= 0.9
 
 
@@ -63,3 +63,21 @@ def test_console_script_help_lists_subcommands():
                          text=True, check=True)
     for cmd in ("train", "model", "scheme", "gui"):
         assert cmd in res.stdout
+
+
+def test_train_from_a_project_stores_the_model(folder, tmp_path, capsys):
+    from core.store import Project
+
+    d = tmp_path / "proj"
+    with Project.create(d) as p:
+        m = p.add_image_folder(folder)
+        for f in sorted(folder.glob("frame*.pts")):
+            from core.formats import read_pts
+            p.set_landmarks(m.id, int(f.stem[-3:]), read_pts(f))
+    assert main(["train", str(d), "-q", "--json", "--name", "first"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["project_model"] == "first" and s["n_frames"] == 8
+    with Project.open(d) as p:
+        assert [r.name for r in p.models()] == ["first"]
+        assert p.load_model("first").shape.n_modes == s["shape_modes"]
+    assert main(["train", str(tmp_path / "empty_proj_missing"), "-q"]) == 2

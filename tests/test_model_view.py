@@ -212,7 +212,7 @@ def test_export_image_matches_the_view(qtbot, view, tmp_path, monkeypatch):
     assert not list(tmp_path.glob(".*.tmp"))                   # no temp file left
 
 
-def test_export_animation_gif_and_mp4(qtbot, view, tmp_path):
+def test_export_animation_gif_and_mp4(qtbot, view, tmp_path, monkeypatch):
     view.select_mode("shape", 0)
     gif = view.export_animation(tmp_path / "mode.gif", n_frames=12)
     with Image.open(gif) as im:
@@ -225,6 +225,12 @@ def test_export_animation_gif_and_mp4(qtbot, view, tmp_path):
     assert max(np.abs(f - frames[0]).mean() for f in frames) > 1.0
     from core.export import probe
     assert probe(view.export_animation(tmp_path / "mode.mp4", n_frames=10)).n_frames == 10
+    chosen = tmp_path / "sweep"                                # the button; extension from filter
+    monkeypatch.setattr(QtWidgets.QFileDialog, "getSaveFileName",
+                        staticmethod(lambda *a, **k: (str(chosen), "GIF animation (*.gif)")))
+    qtbot.mouseClick(view.export_anim_button, LEFT)
+    with Image.open(tmp_path / "sweep.gif") as im:
+        assert im.n_frames >= 25
     with pytest.raises(ValueError, match="gif or .mp4"):
         view.export_animation(tmp_path / "mode.avi")
 

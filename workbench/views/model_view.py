@@ -65,21 +65,17 @@ class ModeColumn(QtWidgets.QScrollArea):
         for i, frac in enumerate(explained):
             name = QtWidgets.QLabel(f"{self.prefix}{i + 1}")
             name.setToolTip(f"{100 * frac:.1f}% of the variance")
-            s = QtWidgets.QSlider(QtCore.Qt.Orientation.Horizontal)
-            s.setObjectName(f"{self.prefix}{i + 1}")
+            s = QtWidgets.QSlider(QtCore.Qt.Orientation.Horizontal, objectName=name.text(),
+                                  singleStep=STEPS_PER_SD // 20, pageStep=STEPS_PER_SD // 2,
+                                  tickInterval=STEPS_PER_SD, minimumWidth=120,
+                                  tickPosition=QtWidgets.QSlider.TickPosition.TicksBelow)
             s.setRange(-int(k_sd * STEPS_PER_SD), int(k_sd * STEPS_PER_SD))
-            s.setSingleStep(STEPS_PER_SD // 20)
-            s.setPageStep(STEPS_PER_SD // 2)
-            s.setTickPosition(QtWidgets.QSlider.TickPosition.TicksBelow)
-            s.setTickInterval(STEPS_PER_SD)
-            s.setMinimumWidth(120)
             value = QtWidgets.QLabel(self.format(0.0))
             value.setMinimumWidth(value.fontMetrics().horizontalAdvance("+3.00 sd") + 4)
             s.valueChanged.connect(lambda v, i=i: self._moved(i, v))
             s.sliderPressed.connect(lambda i=i: self.selected.emit(i))
-            grid.addWidget(name, i, 0)
-            grid.addWidget(s, i, 1)
-            grid.addWidget(value, i, 2)
+            for j, w in enumerate((name, s, value)):
+                grid.addWidget(w, i, j)
             self.sliders.append(s)
             self.labels.append(value)
         grid.setRowStretch(len(self.sliders), 1)
@@ -94,12 +90,19 @@ class ModeColumn(QtWidgets.QScrollArea):
         self.labels[i].setText(self.format(sd))
         self.valueChanged.emit(i, sd)
 
+    def set_values(self, values) -> np.ndarray:
+        """Move the sliders without signals; returns the values (sd) as set."""
+        out = np.zeros(len(self.sliders))
+        for i, (s, v) in enumerate(zip(self.sliders, values)):
+            with QtCore.QSignalBlocker(s):
+                s.setValue(int(round(v * STEPS_PER_SD)))
+            out[i] = s.value() / STEPS_PER_SD
+            self.labels[i].setText(self.format(out[i]))
+        return out
+
     def set_range(self, k_sd: float) -> None:
         for s in self.sliders:
             s.setRange(-int(k_sd * STEPS_PER_SD), int(k_sd * STEPS_PER_SD))
-
-    def values(self) -> np.ndarray:
-        return np.array([s.value() / STEPS_PER_SD for s in self.sliders], float)
 
 
 class ModelView(QtWidgets.QWidget):
@@ -134,15 +137,11 @@ class ModelView(QtWidgets.QWidget):
         self.session = session
         self.training_data = training_data
         self.display_scale = float(display_scale)
-        self.model = None
-        self.k_sd = 2.0
-        self.display_mode = "both"
-        self.b_shape = np.zeros(0)
-        self.b_app = np.zeros(0)
-        self.selected = ("shape", 0)
-        self.display_pose: Similarity | None = None
+        self.model, self.k_sd, self.display_mode, self.selected = None, 2.0, "both", ("shape", 0)
+        self.b_shape, self.b_app = np.zeros(0), np.zeros(0)      # slider values, sd units
+        self.display_pose: Similarity | None = None               # model frame -> display pixels
         self.out_shape = (1, 1)
-        self.image: np.ndarray | None = None
+        self.image: np.ndarray | None = None                      # the face shown, uint8
         self._tex_key, self._tex = None, None
         self._anim = QtCore.QTimer(self, interval=40)
         self._anim.timeout.connect(self._animate_step)
@@ -158,15 +157,13 @@ class ModelView(QtWidgets.QWidget):
         tp = self.train_panel
         self.train_button, self.cancel_button, self.progress_bar = (
             tp.train_button, tp.cancel_button, tp.progress_bar)
-        tp.started.connect(self.trainingStarted)
-        tp.progressed.connect(self.trainingProgress)
-        tp.finished_model.connect(self.trainingFinished)
-        tp.failed.connect(self.trainingFailed)
-        tp.cancelled.connect(self.trainingCancelled)
+        for a, b in ((tp.started, self.trainingStarted), (tp.progressed, self.trainingProgress),
+                     (tp.finished_model, self.trainingFinished), (tp.failed, self.trainingFailed),
+                     (tp.cancelled, self.trainingCancelled)):
+            a.connect(b)
         lay.addWidget(tp)
-        self.message = QtWidgets.QLabel(NO_MODEL_TEXT)
-        self.message.setAlignment(QtCore.Qt.AlignmentFlag.AlignCenter)
-        self.message.setWordWrap(True)
+        self.message = QtWidgets.QLabel(NO_MODEL_TEXT, wordWrap=True,
+                                        alignment=QtCore.Qt.AlignmentFlag.AlignCenter)
         self.message.setStyleSheet("font-size: 15pt; padding: 20px;")
         lay.addWidget(self.message, 1)
         self.browser = QtWidgets.QSplitter(QtCore.Qt.Orientation.Horizontal)
@@ -186,7 +183,7 @@ class ModelView(QtWidgets.QWidget):
             self.vb.addItem(item)
         ll.addWidget(self.face, 1)
         self.display_combo = _combo([(t, k) for k, t in DISPLAY_MODES.items()],
-                                    lambda _: self.set_display_mode(self.display_combo.currentData()))
+                                    lambda i: self.set_display_mode(self.display_combo.itemData(i)))
         self.overlay_check = QtWidgets.QCheckBox("Landmarks", checked=True)
         self.overlay_check.toggled.connect(lambda _: self.redraw())
         self.range_combo = _combo([("\u00b12 sd", 2.0), ("\u00b13 sd", 3.0)],
@@ -194,8 +191,8 @@ class ModelView(QtWidgets.QWidget):
         self.reset_button = _button("Reset", self.reset)
         self.mode_combo = _combo([], self._mode_picked)
         self.animate_button = _button("Animate", self.animate, checkable=True)
-        self.export_image_button = _button("Export image...", self._ask_export_image)
-        self.export_anim_button = _button("Export animation...", self._ask_export_animation)
+        self.export_image_button = _button("Export image...", lambda: self._ask_export(False))
+        self.export_anim_button = _button("Export animation...", lambda: self._ask_export(True))
         for widgets in ((self.display_combo, self.overlay_check, QtWidgets.QLabel("Range"),
                          self.range_combo, self.reset_button),
                         (QtWidgets.QLabel("Mode"), self.mode_combo, self.animate_button,
@@ -226,15 +223,15 @@ class ModelView(QtWidgets.QWidget):
         self.plot.setLabel("bottom", "mode")
         self.plot.addLegend(offset=(-10, -30))
         self.plot.setYRange(0, 100)
-        self.shape_bars = pg.BarGraphItem(x=[], height=[], width=0.4, brush=(80, 160, 255),
-                                          name="shape, per mode")
-        self.app_bars = pg.BarGraphItem(x=[], height=[], width=0.4, brush=(255, 150, 60),
-                                        name="appearance, per mode")
-        self.shape_cum = pg.PlotDataItem(pen=pg.mkPen((80, 160, 255), width=2), symbol="o",
-                                         symbolSize=5, name="shape, cumulative")
-        self.app_cum = pg.PlotDataItem(pen=pg.mkPen((255, 150, 60), width=2), symbol="s",
-                                       symbolSize=5, name="appearance, cumulative")
-        for item in (self.shape_bars, self.app_bars, self.shape_cum, self.app_cum):
+        made = []
+        for what, colour, sym in (("shape", (80, 160, 255), "o"),
+                                  ("appearance", (255, 150, 60), "s")):
+            made.append(pg.BarGraphItem(x=[], height=[], width=0.4, brush=colour,
+                                        name=f"{what}, per mode"))
+            made.append(pg.PlotDataItem(pen=pg.mkPen(colour, width=2), symbol=sym, symbolSize=5,
+                                        name=f"{what}, cumulative"))
+        self.shape_bars, self.shape_cum, self.app_bars, self.app_cum = made
+        for item in made:
             self.plot.addItem(item)
         right.addWidget(self.plot)
         right.setSizes([420, 260])
@@ -286,26 +283,19 @@ class ModelView(QtWidgets.QWidget):
         return self.b_shape.copy(), self.b_app.copy()
 
     def set_parameters(self, b_shape=None, b_app=None) -> None:
-        """Move the sliders to ``b_shape`` / ``b_app`` (sd units, clipped to the range)."""
-        for col, b in ((self.shape_column, b_shape), (self.app_column, b_app)):
-            if b is not None:
-                for s, v in zip(col.sliders, b):
-                    s.setValue(int(round(v * STEPS_PER_SD)))
+        """Move the sliders to ``b_shape`` / ``b_app`` (sd units, rounded to slider steps and
+        clipped to the range; None leaves a column as it is), then redraw once."""
+        if b_shape is not None:
+            self.b_shape[:] = self.shape_column.set_values(b_shape)
+        if b_app is not None:
+            self.b_app[:] = self.app_column.set_values(b_app)
+        self.redraw()
+        self.parametersChanged.emit(*self.parameters())
 
     def reset(self) -> None:
         """Every slider back to 0 (the mean face)."""
         self.animate(False)
-        for col in (self.shape_column, self.app_column):
-            for s in col.sliders:
-                s.blockSignals(True)
-                s.setValue(0)
-                s.blockSignals(False)
-            for lab in col.labels:
-                lab.setText(ModeColumn.format(0.0))
-        self.b_shape[:] = 0.0
-        self.b_app[:] = 0.0
-        self.redraw()
-        self.parametersChanged.emit(*self.parameters())
+        self.set_parameters(np.zeros_like(self.b_shape), np.zeros_like(self.b_app))
 
     def set_range(self, k_sd: float) -> None:
         """Slider range +-``k_sd`` sd (2 or 3); values outside are clipped."""
@@ -388,8 +378,9 @@ class ModelView(QtWidgets.QWidget):
         self.image = self.render_image()
         self.image_item.setImage(self.image, autoLevels=False, levels=(0, 255))
         if self.overlay_check.isChecked():
-            p = self.b_shape * self.model.shape.pca.sd if self.display_mode != "appearance" else None
-            pts = self.model.landmarks(self.display_pose, p)
+            shape_on = self.display_mode != "appearance"
+            pts = self.model.landmarks(self.display_pose,
+                                       self.b_shape * self.model.shape.pca.sd if shape_on else None)
             self.points.setData(pts[:, 0], pts[:, 1])
             if self.model.scheme is not None:
                 seg = pts[self.model.scheme.edges().ravel()]
@@ -414,9 +405,8 @@ class ModelView(QtWidgets.QWidget):
             self._anim.stop()
             if col is not None:
                 col.sliders[i].setValue(self._anim_restore)
-        self.animate_button.blockSignals(True)
-        self.animate_button.setChecked(self._anim.isActive())
-        self.animate_button.blockSignals(False)
+        with QtCore.QSignalBlocker(self.animate_button):
+            self.animate_button.setChecked(self._anim.isActive())
 
     def is_animating(self) -> bool:
         return self._anim.isActive()
@@ -458,17 +448,16 @@ class ModelView(QtWidgets.QWidget):
         check_animation_path(path)
         return write_animation(path, self.animation_frames(n_frames, kind_index), fps)
 
-    def _ask_export_image(self) -> None:
-        path, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Export image", "face.png",
-                                                        "PNG image (*.png)")
+    def _ask_export(self, animation: bool) -> None:
+        what = "Export animation" if animation else "Export image"
+        path, filt = QtWidgets.QFileDialog.getSaveFileName(
+            self, what, "mode.gif" if animation else "face.png",
+            "GIF animation (*.gif);;H.264 video (*.mp4)" if animation else "PNG image (*.png)")
+        if path and not Path(path).suffix:
+            path += ".mp4" if "mp4" in filt else ".gif" if animation else ".png"
         if path:
-            self._guarded("Export image", lambda: self.export_image(path))
-
-    def _ask_export_animation(self) -> None:
-        path, _ = QtWidgets.QFileDialog.getSaveFileName(
-            self, "Export animation", "mode.gif", "GIF animation (*.gif);;H.264 video (*.mp4)")
-        if path:
-            self._guarded("Export animation", lambda: self.export_animation(path))
+            self._guarded(what, lambda: (self.export_animation if animation
+                                         else self.export_image)(path))
 
     def _guarded(self, what: str, fn) -> None:
         QtWidgets.QApplication.setOverrideCursor(QtCore.Qt.CursorShape.WaitCursor)

@@ -7,8 +7,9 @@ progress and honouring cancellation through ``core.progress``. It never touches 
 emits ``progress``, then exactly one of ``succeeded``, ``failed`` or ``cancelled``.
 
 A project store connection belongs to the thread that opened it (sqlite3), so the thread opens
-its own (``Project.open(project.directory)``) and closes it when done; the trained model is
-stored by the GUI thread (``project.add_model``) on ``succeeded``.
+its own (``project.reopen()``) and closes it when done; the trained model is stored by the GUI
+thread (``project.add_model``) on ``succeeded``. :class:`TrainPanel` is the settings / Train /
+Cancel / progress strip that drives it. The PNG / GIF / mp4 writers are plain functions.
 """
 from __future__ import annotations
 
@@ -24,12 +25,14 @@ from PIL import Image
 from PySide6 import QtCore, QtWidgets
 
 from core.atomic import atomic_write_bytes
-from core.landmarks import Scheme, get_scheme
+from core.dataset import project_training_data, to_scheme
+from core.landmarks import get_scheme
 from core.model import FaceModel, ModelError
 from core.progress import Cancelled, Reporter
 
 __all__ = ["TrainSettings", "TrainThread", "TrainPanel", "show_error", "sweep_values",
-           "write_png", "write_animation", "check_animation_path", "project_training_data", "to_scheme", "error_text"]
+           "write_png", "write_animation", "check_animation_path", "project_training_data",
+           "to_scheme", "error_text"]
 
 TrainingData = Callable[[], tuple]
 
@@ -43,44 +46,6 @@ class TrainSettings:
     variance: float = 0.95
     max_shape_modes: Optional[int] = None
     max_appearance_modes: Optional[int] = None
-
-
-def to_scheme(points: np.ndarray, source: str | None, scheme: Scheme) -> np.ndarray | None:
-    """``points`` annotated with scheme ``source`` as ``scheme`` points, or None if impossible."""
-    points = np.asarray(points, dtype=float)
-    if (source in (None, "", scheme.name)) and len(points) == scheme.n_points:
-        return points
-    if scheme.source is not None and source in (None, "", scheme.source[0]) \
-            and len(points) == len(get_scheme(scheme.source[0]).point_names):
-        return scheme.from_source(points)
-    return None
-
-
-def project_training_data(project, scheme: Scheme, rep: Reporter | None = None):
-    """(images, shapes, names, skipped) from ``project``'s user landmark sets.
-
-    Frames with unplaced (NaN) points or landmarks of another scheme are skipped and counted
-    in ``skipped`` (a dict reason -> count). ``rep`` reports progress and checks cancellation.
-    """
-    rep = rep or Reporter()
-    media = {m.id: m for m in project.media()}
-    rows = list(project.iter_landmarks(kind="user"))
-    images, shapes, names = [], [], []
-    skipped = {"unplaced points": 0, "another scheme": 0}
-    for k, row in enumerate(rows):
-        rep.step(k / max(len(rows), 1), f"reading annotated frame {k + 1}/{len(rows)}")
-        if not np.isfinite(row.points).all():
-            skipped["unplaced points"] += 1
-            continue
-        pts = to_scheme(row.points, row.scheme, scheme)
-        if pts is None:
-            skipped["another scheme"] += 1
-            continue
-        m = media[row.media_id]
-        images.append(project.read_frame(m, row.frame))
-        shapes.append(pts)
-        names.append(f"{m.name}:{row.frame}")
-    return images, shapes, names, {k: v for k, v in skipped.items() if v}
 
 
 def sweep_values(k_sd: float, n_frames: int) -> np.ndarray:
@@ -193,8 +158,9 @@ class TrainThread(QtCore.QThread):
             for i, pts in enumerate(raw):
                 conv = to_scheme(pts, None, scheme)
                 if conv is None:
-                    raise ModelError(f"{names[i] if names else i}: {len(pts)} points do not fit "
-                                     f"scheme {scheme.name} ({scheme.n_points} points)")
+                    who = names[i] if names is not None and i < len(names) else f"shape {i}"
+                    raise ModelError(f"{who}: {len(pts)} points do not fit scheme "
+                                     f"{scheme.name} ({scheme.n_points} points)")
                 shapes.append(conv)
         else:
             if self.project is None:
