@@ -2,7 +2,8 @@
 
 Run from the repository root: ``python -m bench.bench_fit``. Prints JSON lines:
 
-* ``fit_<algorithm>``: median ms per fit, ``fits_per_s``, ``ms_per_iter`` and mean iterations
+* ``fit_<algorithm>``: median ms per fit, ``fits_per_s``, ``ms_per_iter`` (whole-fit time over
+  the iterations of all levels, so per-fit overheads included) and mean iterations
   for "project-out", "simultaneous" and "alternating" (2 levels, greyscale, eps 1e-3 px, max
   30 iterations per level) on a 68-point model of ~9,500 grey reference pixels, from the
   test-style perturbed starts (5% of the face width translation, 5% scale, 5 degrees, 0.5 sd
@@ -16,8 +17,8 @@ Run from the repository root: ``python -m bench.bench_fit``. Prints JSON lines:
   rescaled to that RMS). ``flagged_converged_pct`` is how often the fitter itself reported
   convergence.
 
-Each figure carries the machine's load average: on a busy 2-core machine multithreaded BLAS
-spins and the per-fit times grow several-fold.
+Each figure carries the machine's 1-minute load average and the fastest fit (``best_ms``):
+on a shared 2-core machine the medians move by 2x from run to run with the load.
 """
 from __future__ import annotations
 
@@ -102,9 +103,12 @@ def main() -> None:
         per_iter = (time.perf_counter() - t0) / n_it
         med = float(np.median(secs))
         extra = dict(info, algorithm=algo, fits_per_s=round(1.0 / med, 1),
-                     ms_per_iter=round(per_iter * 1e3, 4), mean_iters=round(float(np.mean(iters)), 2),
-                     level_pixels=[lv.n_pixels for lv in f.levels], success_rate=round(float(ok), 3),
-                     build_s=round(build, 3), load_avg_1min=round(os.getloadavg()[0], 2))
+                     best_ms=round(float(np.min(secs)) * 1e3, 3),
+                     ms_per_iter=round(per_iter * 1e3, 4),
+                     mean_iters=round(float(np.mean(iters)), 2),
+                     level_pixels=[lv.n_pixels for lv in f.levels],
+                     success_rate=round(float(ok), 3), build_s=round(build, 3),
+                     load_avg_1min=round(os.getloadavg()[0], 2))
         if algo == "project-out":
             extra.update(goal_fits_per_s=300, menpofit_reference_ms=30.0)
         report(f"fit_{algo}", secs, **extra)

@@ -147,6 +147,21 @@ def _cmd_sample(args) -> int:
     return 0
 
 
+def _register_codebook(project: Path, path: Path, cb) -> None:
+    """Keep the codebook in the project store too (arrays by content hash, settings)."""
+    from .store import Project
+
+    if not Project.is_project(project):
+        return
+    import time as _time
+
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    with Project.open(project) as p:
+        p.add_codebook(f"codebook-{_time.strftime('%Y%m%d-%H%M%S')}", arrays,
+                       settings=dict(cb.settings))
+
+
 def _cmd_codebook(args) -> int:
     from .alignment import AlignmentFormatError
     from .codebook import CodebookError, build_codebook
@@ -163,6 +178,7 @@ def _cmd_codebook(args) -> int:
         cb.save(out)
     except (CodebookError, AlignmentFormatError, UnknownPhoneError, VideoError) as exc:
         raise CommandError(str(exc)) from None
+    _register_codebook(project, out, cb)
     summary, table = cb.summary(), cb.table(3)
     if args.json:
         print(json.dumps({"codebook": str(out), **summary, "table": table}, indent=1))

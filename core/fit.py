@@ -48,9 +48,15 @@ User-fixed points (``fixed=``)
 The fixed vertices are set to their positions in the starting shape and again after every
 update, before the projection, and the projection gives them a weight of ``1e6`` against 1
 for the free points, so the model shape passes through them whenever the (4 + k) degrees of
-freedom allow (a few points: to well under 0.1 px); the +-3 sd limit is not applied then. ``FitResult.landmarks`` then has the fixed
-rows replaced by the given positions exactly; ``model.landmarks(result.pose, result.p)`` is
-the model shape itself.
+freedom allow (a few points: to well under 0.1 px); the +-3 sd limit is not applied then.
+``FitResult.landmarks`` has the fixed rows replaced by the given positions exactly;
+``model.landmarks(result.pose, result.p)`` is the model shape itself.
+
+Names in the code: ``M, t`` the similarity N (``x -> M x + t``, M&B's q as
+``M = [[1 + a, -b], [b, 1 + a]]``); ``c`` the shape coefficients on the orthonormal modes of
+``Q`` (M&B's p, in reference pixels; ``FitResult.p`` converts them to ``model.shape``'s
+parameters); ``dc`` the increment (dq, dp); ``lam`` M&B's lambda; ``e0`` the error image
+``I(N(W(x; p); q)) - A0(x)`` over the base pixels x.
 """
 from __future__ import annotations
 
@@ -180,6 +186,8 @@ class AAMFitter:
         self.n_shape = ks if n_shape is None else max(0, min(int(n_shape), ks))
         self.n_appearance = ms if n_appearance is None else max(0, min(int(n_appearance), ms))
         app = model.appearance
+        self._app_components = np.ascontiguousarray(app.pca.components, dtype=np.float32)
+        self._app_mean = np.asarray(app.pca.mean, dtype=np.float32)
         warp0: PiecewiseAffineWarp = app.warp
         mask = warp0.mask
         n_pix, m = warp0.n_pixels, self.n_appearance
@@ -312,10 +320,9 @@ class AAMFitter:
         landmarks = S.copy()
         if fmask is not None:
             landmarks[fmask] = fpos[fmask]
-        if np.isfinite(landmarks).all():     # = model.appearance.project, without BLAS
-            pca = self.model.appearance.pca
-            a = self.model.appearance.sample(image, landmarks).astype(pca.components.dtype)
-            q = mv(pca.components, a - pca.mean).astype(float)
+        if np.isfinite(landmarks).all():     # = model.appearance.project (float32, no BLAS)
+            a = self.model.appearance.sample(image, landmarks)
+            q = mv(self._app_components, a - self._app_mean).astype(float)
         else:
             q = np.full(self.model.appearance.n_modes, np.nan)
         return FitResult(landmarks=landmarks, pose=pose, p=p, q=q, errors=errors,
@@ -337,7 +344,7 @@ class AAMFitter:
         else:
             both = mv(stacked, e0)
             extra, lam = both[: len(both) - m], both[len(both) - m:]
-        r2 = float(np.dot(e0, e0)) - float(np.dot(lam, lam))
+        r2 = float(np.einsum("i,i->", e0, e0)) - float(np.dot(lam, lam))
         return float(np.sqrt(max(r2, 0.0) / len(e0))), e0, lam, extra
 
     @staticmethod
@@ -380,7 +387,7 @@ class AAMFitter:
         if not np.isfinite(S).all():
             return (np.eye(2), np.zeros(2), np.zeros(lev.n_shape), S), 0, False, True
         M, t = _procrustes(lev.s0, S)
-        scale0 = float(np.sqrt(abs(np.linalg.det(M))))
+        scale0 = float(np.hypot(M[0, 0], M[1, 0]))
         lim = None if fixed is not None or _CLAMP_SD is None else _CLAMP_SD * lev.shape_sd
         M, t, c = self._project(lev, S, M, t, P)
         if lim is not None:
@@ -392,7 +399,7 @@ class AAMFitter:
             err, e0, lam_best, dc = self._error(lev, img, S, lev.RA)
             errors.append(err)
             if algo == "project-out":
-                pass                        # dc = R e0, R = H^-1 SD_po^T (M&B Eq. 64-65)
+                pass                        # dc = R e0, R = H^-1 SD_po^T (M&B Sec. 4.2)
             else:
                 if algo == "alternating" or lam is None:
                     lam = lam_best.astype(np.float64)
@@ -421,9 +428,9 @@ class AAMFitter:
             if lim is not None:
                 c = np.clip(c, -lim, lim)
             S_next = self._shape(lev, M, t, c)
-            move = float(np.max(np.abs(S_next - S))) if np.isfinite(S_next).all() else np.inf
-            scale = float(np.sqrt(abs(np.linalg.det(M)))) if np.isfinite(M).all() else 0.0
-            if not np.isfinite(move) or not 0.2 * scale0 < scale < 5.0 * scale0:
+            move = float(np.abs(S_next - S).max())               # NaN if S_next is not finite
+            scale = float(np.hypot(M[0, 0], M[1, 0]))            # M = [[a, -b], [b, a]]
+            if not move < np.inf or not 0.2 * scale0 < scale < 5.0 * scale0:
                 return (M, t, c, S), it, False, True
             S = S_next
             if move < eps:

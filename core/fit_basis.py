@@ -6,23 +6,30 @@ the vertex composition.
 
 Notation (Matthews & Baker 2004, "Active Appearance Models Revisited", IJCV 60(2))
 ------------------------------------------------------------------------------------
-* ``s0`` -- base mesh, (n, 2) reference-frame pixels of this level (M&B Eq. 1).
-* ``Q`` -- (2n, 4 + k) orthonormal columns: the similarity basis ``s*_1..s*_4`` (M&B Sec. 4.2.2,
-  Eq. 42: s0, its 90-degree rotation, x and y translation) then the shape modes ``s_i``
-  (Eq. 1), orthonormalised together (Gram-Schmidt, in that order). Flattened as
+Section and equation numbers refer to the IJCV article (the CMU technical report
+CMU-RI-TR-03-02 numbers them differently); the shape and appearance models are the project's
+Eq. 1 / Eq. 2 (:mod:`core.model`).
+
+* ``s0`` -- base mesh, (n, 2) reference-frame pixels of this level (M&B's s0).
+* ``Q`` -- (2n, 4 + k) orthonormal columns: the similarity basis ``s*_1..s*_4`` (M&B
+  Sec. 4.2.2: s0, its 90-degree rotation, x and y translation) then the shape modes ``s_i``,
+  orthonormalised together (Gram-Schmidt, in that order). Flattened as
   ``(x1, y1, ..., xn, yn)``. Its coefficients are the warp parameters ``(q, p)`` of N o W.
 * ``A0``, ``A`` -- mean appearance (n_feat,) and orthonormal appearance images (m, n_feat)
-  (M&B Eq. 4), grey levels 0..255; ``n_feat = n_pix * C`` with C = 1 (grey) or 3 (RGB,
-  pixel-major ``(r, g, b)`` like :class:`core.model.AppearanceModel`).
-* ``J`` -- (n_pix, 2, 4 + k) the warp Jacobian dW/d(q, p) at the identity (M&B Eq. 30-35): a
-  pixel with barycentric weights ``lambda_v`` on its triangle's vertices moves by
-  ``sum_v lambda_v Q[v]``.
+  (M&B's A0(x), A_i(x); appearance parameters ``lambda``), grey levels 0..255;
+  ``n_feat = n_pix * C`` with C = 1 (grey) or 3 (RGB, pixel-major ``(r, g, b)`` like
+  :class:`core.model.AppearanceModel`).
+* ``J`` -- (n_pix, 2, 4 + k) warp Jacobian dW/d(q, p) at the identity (M&B Eq. 33-35): a
+  pixel with barycentric weights ``b_v`` on its triangle's vertices moves by
+  ``sum_v b_v Q[v]`` (each vertex contributes its basis displacement, weighted).
 * ``G0``, ``G`` -- gradients of A0 and of each A_i in the reference frame (n_pix, C, 2) and
   (m, n_pix, C, 2), x then y, grey levels per pixel; computed on the reference image with the
   values outside the mask extended from the nearest mask pixel, so differences at the mask
   border are one-sided (no false edge against the black outside).
-* project-out: ``SD = G0 . J`` (M&B Eq. 36, steepest-descent images), ``SD_po = SD - A^T A SD``
-  (Eq. 63), ``H = SD_po^T SD_po`` (Eq. 64) and ``R = H^-1 SD_po^T`` (nq, n_feat).
+* project-out (M&B Sec. 4.2): ``SD = G0 . J`` (steepest-descent images
+  ``grad A0 dW/dp``), ``SD_po = SD - A^T A SD`` (appearance projected out),
+  ``H = SD_po^T SD_po`` (Gauss-Newton Hessian) and ``R = H^-1 SD_po^T`` (nq, n_feat), so
+  ``dc = R (I(W) - A0)``.
 * simultaneous / alternating (Gross, Matthews & Baker 2005; Papandreou & Maragos 2008 fast
   SIC): the steepest-descent images for the template ``A0 + sum_i lambda_i A_i`` are
   ``SD(lambda) = sum_i lt_i SD_i`` with ``lt = (1, lambda)`` and ``SD_i = G_i . J``, so the
@@ -65,7 +72,7 @@ def vm(v: np.ndarray, M: np.ndarray) -> np.ndarray:
 
 def similarity_basis(s0: np.ndarray) -> np.ndarray:
     """(2n, 4) raw similarity basis of the mesh ``s0`` (n, 2): the centred mesh, its 90-degree
-    rotation ``(-y, x)``, x and y translation (M&B Eq. 42; centring keeps the span)."""
+    rotation ``(-y, x)``, x and y translation (M&B Sec. 4.2.2; centring keeps the span)."""
     c = s0 - s0.mean(axis=0)
     n = len(s0)
     tx, ty = np.tile([1.0, 0.0], n), np.tile([0.0, 1.0], n)
@@ -216,7 +223,7 @@ class FitLevel:
             G = np.zeros((0, self.n_pixels, C, 2), np.float32)
         self.G0 = np.ascontiguousarray(G0, dtype=np.float32)
         self.G = np.ascontiguousarray(G, dtype=np.float32)
-        self.G_flat = self.G.reshape(m, -1)
+        self.G_flat = self.G.reshape(m, self.n_pixels * C * 2)
         self.R = self.RA = None
         self.K2 = self.L = None
         if n_feat * (m + 1) * nq <= _MAX_K_ELEMENTS:

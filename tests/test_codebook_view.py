@@ -6,7 +6,7 @@ import pytest
 
 pytest.importorskip("pytestqt")
 
-from PySide6 import QtCore, QtGui, QtWidgets  # noqa: E402
+from PySide6 import QtCore, QtGui  # noqa: E402
 
 from core.codebook import Codebook, build_codebook  # noqa: E402
 from core.festival import festival_available  # noqa: E402
@@ -75,12 +75,13 @@ def _copy(src, dst):
 
 
 def _cell_pos(view, row: str, col: str) -> QtCore.QPoint:
-    """Viewport position of the centre of heatmap cell (row phoneme, column phoneme), through
-    the ImageItem's mapping to the scene and the view's from it."""
+    """Viewport position of the centre of heatmap cell (row phoneme, column phoneme): the
+    ImageItem's pixel (col + 0.5, row + 0.5) to view coordinates (its rect), the ViewBox's
+    mapping to the scene (brought up to date first), the GraphicsView's to its viewport."""
     hm = view.heatmap
     r, c = hm.labels.index(row), hm.labels.index(col)
-    scene = hm.image.mapToScene(QtCore.QPointF(c + 0.5, r + 0.5))
-    return hm.glw.mapFromScene(scene)
+    item = hm.image.mapRectToParent(QtCore.QRectF(c, r, 1, 1)).center()   # view coordinates
+    return hm.glw.mapFromScene(hm.vb.mapViewToScene(item))
 
 
 def _click(qtbot, widget, pos):
@@ -91,7 +92,7 @@ def _click(qtbot, widget, pos):
 def _tier_pos(view, k: int) -> QtCore.QPoint:
     sp = view.sentence_panel
     a, b = sp.phone_tier._starts[k], sp.phone_tier._ends[k]
-    scene = sp.phone_tier.mapToScene(QtCore.QPointF(0.5 * (a + b), 0.5))
+    scene = sp.phone_plot.getViewBox().mapViewToScene(QtCore.QPointF(0.5 * (a + b), 0.5))
     return sp.glw.mapFromScene(scene)
 
 
@@ -150,8 +151,13 @@ def test_viseme_order_groups_p_b_m_and_permutes_s(qtbot, view, cb):
     o = [cb.index(x) for x in labels]
     np.testing.assert_array_equal(view.heatmap.image.image, cb.S[np.ix_(o, o)])
     assert len(view.heatmap.separators.getData()[0]) > 0   # thin lines between classes
-    ticks = view.heatmap.plot.getAxis("left")._tickLevels[0]
+    for rows, cols in (("left", "bottom"), ("right", "top")):
+        row_ticks = view.heatmap.plot.getAxis(rows)._tickLevels[0]
+        assert row_ticks == view.heatmap.plot.getAxis(cols)._tickLevels[0]
+    ticks = sorted(view.heatmap.plot.getAxis("left")._tickLevels[0]
+                   + view.heatmap.plot.getAxis("right")._tickLevels[0])
     assert [t for _, t in ticks] == [x.lower() for x in labels]
+    assert [v for v, _ in ticks] == [k + 0.5 for k in range(len(labels))]
 
 
 # ----------------------------------------------------------------------------- rank table

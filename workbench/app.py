@@ -17,8 +17,6 @@ from workbench.shortcuts import CheatSheet, ShortcutRegistry
 PENDING = {
     "Track": "Tracking video with the model (inverse-compositional AAM fitting), reviewing "
              "and correcting the track: arrives with the tracking issue.",
-    "Codebook": "The synthesis codebook (trajectories, phone alignment, phoneme similarity "
-                "matrix) and its inspection views: arrive with the codebook issue.",
     "Synthesis": "Unit-selection synthesis with audio preview and video export: arrives with "
                  "the synthesis issue.",
 }
@@ -63,7 +61,11 @@ class MainWindow(QtWidgets.QMainWindow):
         self.views: dict[str, QtWidgets.QWidget] = {
             "Annotate": AnnotateView(self.session, self.loader, self.shortcuts)}
         self.views["Model"] = self._model_view()
-        self.views.update({name: _pending(text) for name, text in PENDING.items()})
+        self.views["Track"] = _pending(PENDING["Track"])
+        from workbench.views.codebook_view import CodebookView
+
+        self.views["Codebook"] = CodebookView(self.session)
+        self.views["Synthesis"] = _pending(PENDING["Synthesis"])
         for name, widget in self.views.items():
             self.tabs.addTab(widget, name)
         self.tabs.currentChanged.connect(self._on_tab)
@@ -210,6 +212,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self.statusBar().showMessage(message, 10000)
 
     def closeEvent(self, event) -> None:
+        for view in self.views.values():  # let background work (training, building) finish
+            if hasattr(view, "shutdown"):
+                view.shutdown()
         self.loader.stop()
         if self.session.project is not None:
             self.session.project.close()

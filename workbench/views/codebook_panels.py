@@ -26,7 +26,7 @@ LEFT = QtCore.Qt.MouseButton.LeftButton
 PHONE_ROLE = QtCore.Qt.ItemDataRole.UserRole + 1     # rank table: the ARPAbet phone of a cell
 SORT_ROLE = QtCore.Qt.ItemDataRole.UserRole + 2      # rank table: the sort key of a cell
 AXIS_WIDTH = 58                                      # left axes of the stacked sentence plots
-THUMB_HEIGHT = 84
+THUMB_HEIGHT = 72
 
 
 def rgb_pixmap(image: np.ndarray, height: int) -> QtGui.QPixmap:
@@ -159,7 +159,8 @@ class HeatmapPanel(QtWidgets.QWidget):
         font = QtGui.QFont()
         font.setPointSize(7)
         self.plot.showAxis("top")
-        for name in ("left", "bottom", "top"):
+        self.plot.showAxis("right")
+        for name in ("left", "bottom", "top", "right"):
             ax = self.plot.getAxis(name)
             ax.setStyle(tickFont=font, tickLength=0)
             ax.setPen(pg.mkPen("k"))
@@ -188,10 +189,10 @@ class HeatmapPanel(QtWidgets.QWidget):
         self.image.setImage(self.matrix, autoLevels=False, levels=(0.0, 1.0))
         self.image.setRect(QtCore.QRectF(0, 0, n, n))
         ticks = [(k + 0.5, lab.lower()) for k, lab in enumerate(labels)]
-        self.plot.getAxis("left").setTicks([ticks])
-        # columns alternate between the bottom and the top axis, so that the labels fit
-        self.plot.getAxis("bottom").setTicks([ticks[0::2]])
-        self.plot.getAxis("top").setTicks([ticks[1::2]])
+        # labels alternate between opposite axes (rows left / right, columns bottom / top)
+        # so that 40 of them fit beside a few hundred pixels
+        for name, part in (("left", 0), ("right", 1), ("bottom", 0), ("top", 1)):
+            self.plot.getAxis(name).setTicks([ticks[part::2]])
         xs, ys = [], []
         for g in groups:
             xs += [g, g, 0, n]
@@ -516,7 +517,7 @@ class SentencePanel(QtWidgets.QWidget):
         self.traj_plot = self.glw.addPlot(row=0, col=0)
         self.word_plot = self.glw.addPlot(row=1, col=0)
         self.phone_plot = self.glw.addPlot(row=2, col=0)
-        for k, h in ((1, 34), (2, 52)):
+        for k, h in ((1, 32), (2, 68)):  # the phone row holds the time axis too
             self.glw.ci.layout.setRowFixedHeight(k, h)
         self.word_tier, self.phone_tier = TierItem(), TierItem(((250, 232, 210), (240, 215, 185)))
         self.cursors = []
@@ -531,7 +532,7 @@ class SentencePanel(QtWidgets.QWidget):
                 plot.setMouseEnabled(x=True, y=False)
                 plot.setYRange(0, 1, padding=0)
                 plot.getAxis("left").setTicks([[]])
-                plot.setLabel("left", name)
+                plot.setLabel("left", name, **{"font-size": "7pt"})
                 plot.setXLink(self.traj_plot)
             if plot is not self.phone_plot:
                 plot.getAxis("bottom").setStyle(showValues=False)
@@ -558,7 +559,7 @@ class SentencePanel(QtWidgets.QWidget):
         self.strip = QtWidgets.QHBoxLayout(strip)
         self.strip.setContentsMargins(0, 0, 0, 0)
         self.strip.addStretch(1)
-        strip.setMinimumHeight(THUMB_HEIGHT + 18)
+        strip.setMinimumHeight(THUMB_HEIGHT + 6)
         lay.addWidget(strip)
         self.thumbs: list[QtWidgets.QLabel] = []
         self.thumb_frames: list[int] = []

@@ -177,7 +177,7 @@ class CodebookView(QtWidgets.QWidget):
         bottom.setSizes([480, 680])
         self.content.addWidget(top)
         self.content.addWidget(bottom)
-        self.content.setSizes([430, 380])
+        self.content.setSizes([390, 420])
         lay.addWidget(self.content, 1)
         self.content.setVisible(False)
 
@@ -457,7 +457,8 @@ class CodebookView(QtWidgets.QWidget):
 
     # ------------------------------------------------------------------ session
     def _media_changed(self, media) -> None:
-        if self.codebook is not None and media is not None and media.name in self.codebook.trajectories:
+        cb = self.codebook
+        if cb is not None and media is not None and media.name in cb.trajectories:
             self.select_sentence(media.name)
 
     def _frame_changed(self, frame: int) -> None:
@@ -524,7 +525,8 @@ class CodebookView(QtWidgets.QWidget):
 
     def _on_built(self, codebook, path: str) -> None:
         self.progress_bar.setValue(100)
-        here = self.session.project is not None and Path(self.session.project.directory) == self._build_dir
+        project = self.session.project
+        here = project is not None and Path(project.directory) == self._build_dir
         s = codebook.summary()
         text = (f"Built {path} in {time.perf_counter() - self._t0:.1f} s: {s['sentences']} "
                 f"sentences, {s['observations']} observations, {s['phonemes']} phonemes")
