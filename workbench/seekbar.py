@@ -75,12 +75,15 @@ class SeekBar(QtWidgets.QWidget):
             p.setPen(QtGui.QPen(QtGui.QColor(120, 120, 200)))
             for x in self._x(self.predicted):
                 p.drawLine(QtCore.QPointF(x, top + 8), QtCore.QPointF(x, h - 8))
-        p.setPen(QtGui.QPen(QtGui.QColor(255, 200, 0), 2))
-        for x in self._x(self.marks):
-            p.drawLine(QtCore.QPointF(x, top + 4), QtCore.QPointF(x, h - 4))
-        p.setPen(QtGui.QPen(QtGui.QColor(255, 255, 255), 2))
+        p.setPen(QtGui.QPen(QtGui.QColor(255, 255, 255), 1))
         cx = float(self._x(self.current))
         p.drawLine(QtCore.QPointF(cx, top + 1), QtCore.QPointF(cx, h - 1))
+        p.setBrush(QtGui.QColor(255, 255, 255))
+        p.drawPolygon(QtGui.QPolygonF([QtCore.QPointF(cx - 5, top), QtCore.QPointF(cx + 5, top),
+                                       QtCore.QPointF(cx, top + 6)]))
+        p.setPen(QtGui.QPen(QtGui.QColor(255, 200, 0), 2))
+        for x in self._x(self.marks):
+            p.drawLine(QtCore.QPointF(x, top + 8), QtCore.QPointF(x, h - 4))
         p.end()
 
     def mousePressEvent(self, ev) -> None:
