@@ -218,3 +218,45 @@ def test_kill_9_mid_edits_loses_nothing_committed(project_dir, tmp_path):
         for frame, i in last.items():
             got = p.get_landmarks(m.id, frame).points[0, 0]
             assert got >= i  # this edit, or a later one that also committed
+
+
+def test_fit_model_as_a_starting_guess_keeps_fixed_points(qtbot, tmp_path):
+    from PIL import Image
+
+    from core.examples import astronaut_face, perturbed_set
+    from core.model import FaceModel
+    from workbench.app import MainWindow
+    from workbench.commands import LandmarkState
+
+    image, shape, scheme = astronaut_face()
+    images, shapes = perturbed_set(image, shape, n=30, seed=3)
+    model = FaceModel.train(images[:25], shapes[:25], scheme=scheme)
+    folder = tmp_path / "imgs"
+    folder.mkdir()
+    for i, im in enumerate(images[25:]):
+        Image.fromarray(im).save(folder / f"f{i}.png")
+    d = tmp_path / "proj"
+    with Project.create(d) as p:
+        p.add_image_folder(folder, name="faces")
+    win = MainWindow()
+    qtbot.addWidget(win)
+    win.show()
+    win.open_project(d)
+    view = win.views["Annotate"]
+    qtbot.waitUntil(lambda: view.image is not None, timeout=5000)
+    win.session.set_model(model)
+    truth = shapes[25]
+    start = truth + (4.0, -3.0)          # a rough guess, the whole face 5 px off
+    flags = np.zeros(68, np.uint8)
+    flags[30] = 2                       # the user placed (fixed) the nose tip exactly
+    start[30] = truth[30]
+    view.commit(LandmarkState(start, flags), "rough guess")
+    qtbot.keyClick(win, QtCore.Qt.Key.Key_F)
+    fitted = win.session.project.get_landmarks(win.session.media.id, 0).points
+    before = np.linalg.norm(start - truth, axis=1).mean()
+    after = np.linalg.norm(fitted - truth, axis=1).mean()
+    assert after < 0.5 * before and after < 2.0, (before, after)
+    np.testing.assert_array_equal(fitted[30], truth[30])
+    qtbot.keyClick(win, QtCore.Qt.Key.Key_Z, QtCore.Qt.KeyboardModifier.ControlModifier)
+    np.testing.assert_allclose(win.session.project.get_landmarks(win.session.media.id, 0).points, start)
+    win.close()

@@ -36,6 +36,7 @@ class AnnotateView(QtWidgets.QWidget):
         self._drag = None
         self._step, self._last_step = 1.0, 0.0
         self._fit_pending = False
+        self._shown = -1
         self._build()
         self._bind(shortcuts)
         session.mediaChanged.connect(self._on_media)
@@ -168,6 +169,7 @@ class AnnotateView(QtWidgets.QWidget):
         if m is None or m.id != media_id or index != self.session.frame:
             return  # a newer request won
         self.image = img
+        self._shown = index
         self.image_item.setImage(img, levels=(0, 255))
         if getattr(self, "_fit_pending", False):
             self._fit_pending = False
