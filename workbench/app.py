@@ -15,8 +15,6 @@ from workbench.session import Session
 from workbench.shortcuts import CheatSheet, ShortcutRegistry
 
 PENDING = {
-    "Track": "Tracking video with the model (inverse-compositional AAM fitting), reviewing "
-             "and correcting the track: arrives with the tracking issue.",
     "Synthesis": "Unit-selection synthesis with audio preview and video export: arrives with "
                  "the synthesis issue.",
 }
@@ -61,7 +59,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self.views: dict[str, QtWidgets.QWidget] = {
             "Annotate": AnnotateView(self.session, self.loader, self.shortcuts)}
         self.views["Model"] = self._model_view()
-        self.views["Track"] = _pending(PENDING["Track"])
+        from workbench.views.track_view import TrackView
+
+        self.views["Track"] = TrackView(self.session, self.loader, self.shortcuts)
         from workbench.views.codebook_view import CodebookView
 
         self.views["Codebook"] = CodebookView(self.session)

@@ -93,8 +93,10 @@ class AnnotateView(QtWidgets.QWidget):
         self.hint = QtWidgets.QLabel()
         lay.addWidget(self.hint)
 
+    VIEW = "Annotate"
+
     def _bind(self, sc) -> None:
-        v = "Annotate"
+        v = self.VIEW
         sc.add(self, v, "Right", "Next frame (speeds up when held)", lambda: self._walk(+1), True)
         sc.add(self, v, "Left", "Previous frame (speeds up when held)", lambda: self._walk(-1), True)
         sc.add(self, v, "Ctrl+Right", "Next annotated frame", lambda: self.jump_annotated(+1))

@@ -1,0 +1,194 @@
+"""Tracking review: run the tracker, see where it failed, correct, refit, re-track, retrain.
+
+The view is the annotation view (same editing, same undoable commands) plus the track: the
+predicted shape over each frame (grey until corrected), a per-frame fit-error strip above the
+seek bar with flagged frames marked, keys to step between flagged frames, and buttons to track
+the media, refit the current frame from the user's corrections (dragged points are fixed and
+the fit keeps them), re-track forward from here, and retrain the model with the corrected
+frames (which are user landmark sets with provenance 'corrected', so training includes them).
+"""
+from __future__ import annotations
+
+import numpy as np
+from PySide6 import QtWidgets
+
+from workbench.commands import LandmarkState
+from workbench.items import FIXED
+from workbench.jobs import Job, JobBar
+from workbench.views.annotate import AnnotateView
+
+__all__ = ["TrackView"]
+
+
+class TrackView(AnnotateView):
+    """Review and correct the track of the current media."""
+
+    VIEW = "Track"
+
+    def __init__(self, session, loader, shortcuts, parent=None):
+        self.arrays = None           # the latest track's arrays for the current media
+        self.flagged = np.zeros(0, int)
+        super().__init__(session, loader, shortcuts, parent)
+        lay = self.layout()
+        row = QtWidgets.QHBoxLayout()
+        for text, slot, tip in (
+                ("Track media", self.track_media, "Track every frame of this media (T)"),
+                ("Re-track from here", self.retrack_forward, "Track from this frame to the end"),
+                ("Refit frame", self.refit, "Fit this frame again keeping your corrections (F)"),
+                ("Retrain model", self.retrain, "Train a new model with the corrected frames"),
+                ("Previous flagged", lambda: self.jump_flagged(-1), "Shift+N"),
+                ("Next flagged", lambda: self.jump_flagged(+1), "N")):
+            b = QtWidgets.QPushButton(text)
+            b.setToolTip(tip)
+            b.clicked.connect(slot)
+            row.addWidget(b)
+        self.jobs = JobBar()
+        row.addWidget(self.jobs, 1)
+        lay.insertLayout(1, row)
+        self.summary = QtWidgets.QLabel("No track yet: press Track media (needs a model).")
+        lay.insertWidget(2, self.summary)
+        session.modelChanged.connect(lambda _m: self._load_track())
+
+    def _bind(self, sc) -> None:
+        super()._bind(sc)
+        sc.add(self, self.VIEW, "N", "Next flagged frame", lambda: self.jump_flagged(+1))
+        sc.add(self, self.VIEW, "Shift+N", "Previous flagged frame", lambda: self.jump_flagged(-1))
+        sc.add(self, self.VIEW, "T", "Track the current media", self.track_media)
+
+    # --- track data ---------------------------------------------------------------------
+    def _on_media(self, media) -> None:
+        super()._on_media(media)
+        self._load_track()
+
+    def _load_track(self) -> None:
+        m, p = self.session.media, self.session.project
+        self.arrays, self.flagged = None, np.zeros(0, int)
+        if m is None or p is None:
+            self.seekbar.set_metric(None)
+            return
+        rows = p.tracks(m)
+        if not rows:
+            self.seekbar.set_metric(None)
+            self.summary.setText("No track yet: press Track media (needs a model).")
+            return
+        self.arrays = p.get_arrays(rows[-1].arrays_hash)
+        err = np.full(m.n_frames, np.nan)
+        frames = self.arrays["frames"].astype(int)
+        err[frames] = self.arrays["error"]
+        self.seekbar.set_metric(err)
+        flags = self.arrays["flags"].astype(int)
+        self.flagged = np.sort(frames[(flags & ~_REINIT_BIT()) != 0])
+        self.summary.setText(
+            f"Track of {len(frames)} frames: mean fit error {np.nanmean(self.arrays['error']):.1f} "
+            f"grey levels, {len(self.flagged)} frames flagged for review (N / Shift+N).")
+        self._refresh_marks()
+
+    def _refresh_marks(self) -> None:
+        super()._refresh_marks()
+        if len(self.flagged) and self.session.media is not None:
+            self.seekbar.set_marks(self.session.project.annotated_frames(self.session.media.id),
+                                   self.flagged)
+
+    def _update_hint(self) -> None:
+        super()._update_hint()
+        if self.arrays is None or self.session.media is None:
+            return
+        frames = self.arrays["frames"].astype(int)
+        hit = np.flatnonzero(frames == self.session.frame)
+        if len(hit):
+            k = int(hit[0])
+            reasons = _reasons(int(self.arrays["flags"][k]))
+            self.hint.setText(self.hint.text() + f"  |  fit error {float(self.arrays['error'][k]):.1f}"
+                              + (f", flagged: {', '.join(reasons)}" if reasons else ""))
+
+    def jump_flagged(self, direction: int) -> None:
+        f = self.session.frame
+        later = self.flagged[self.flagged > f] if direction > 0 else self.flagged[self.flagged < f]
+        if len(later):
+            self.session.set_frame(int(later[0] if direction > 0 else later[-1]))
+
+    # --- actions ------------------------------------------------------------------------
+    def _tracking_job(self, start: int) -> None:
+        m, p = self.session.media, self.session.project
+        if m is None or p is None:
+            return
+        if self.session.model is None:
+            self._error("Tracking needs a model: train one in the Model view")
+            return
+        if self.jobs.busy():
+            return
+        from core.track import track_media
+
+        directory, name = p.directory, m.name
+        job = Job(lambda progress, cancel: track_media(directory, name, start=start,
+                                                      progress=progress, cancel=cancel))
+        job.succeeded.connect(lambda _s: self._after_tracking())
+        job.failed.connect(self._error)
+        job.cancelled.connect(lambda: self.session.status.emit("Tracking cancelled; what was "
+                                                               "stored is kept"))
+        self.jobs.run(job)
+
+    def _after_tracking(self) -> None:
+        self._load_track()
+        self._load_landmarks()
+        self.session.status.emit("Tracking finished")
+
+    def track_media(self) -> None:
+        self._tracking_job(0)
+
+    def retrack_forward(self) -> None:
+        self._tracking_job(self.session.frame)
+
+    def refit(self) -> None:
+        """Refit the current frame from the shown points; corrected (fixed) points stay put."""
+        model = self.session.model
+        if model is None or self.image is None:
+            self.session.status.emit("Refitting needs a model and a frame")
+            return
+        st = self._editable_state()
+        if not np.isfinite(st.points).all():
+            self.session.status.emit("Refitting needs every point placed")
+            return
+        from core.fit import AAMFitter
+
+        if getattr(self, "_fitter_for", None) is not model:
+            self._fitter, self._fitter_for = AAMFitter(model), model
+        fixed = (st.flags & FIXED).astype(bool)
+        res = self._fitter.fit(self.image, st.points,
+                               fixed=(fixed, st.points.copy()) if fixed.any() else None)
+        new = np.where(fixed[:, None], st.points, res.landmarks)
+        provenance = "corrected" if st.provenance != "manual" else "manual"
+        self.commit(LandmarkState(new, st.flags, provenance, st.scheme), "Refit frame")
+
+    fit_model = refit
+
+    def retrain(self) -> None:
+        """Train a new model on every user frame, corrected ones included (Model view)."""
+        window = self.window()
+        model_view = getattr(window, "views", {}).get("Model")
+        if model_view is None or not hasattr(model_view, "start_training"):
+            self._error("The Model view is not available to train")
+            return
+        window.tabs.setCurrentWidget(model_view)
+        model_view.start_training()
+
+    def shutdown(self, timeout_ms: int = 10000) -> None:
+        self.jobs.shutdown(timeout_ms)
+
+
+def _REINIT_BIT() -> int:
+    try:
+        from core.track import REINIT
+    except ImportError:
+        return 0
+    return int(REINIT)
+
+
+def _reasons(flags: int) -> list[str]:
+    try:
+        from core import track
+    except ImportError:
+        return []
+    names = [("HIGH_ERROR", "high fit error"), ("OUTLIER", "implausible shape"),
+             ("JUMP", "sudden jump"), ("REINIT", "re-initialised"), ("FAILED", "failed")]
+    return [text for attr, text in names if flags & int(getattr(track, attr, 0))]
