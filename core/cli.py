@@ -36,7 +36,8 @@ def _cmd_train(args) -> int:
     if Project.is_project(src) or (src / "project.json").exists():
         project = Project.open(src) if Project.is_project(src) else Project.create_from_sample(src)
         scheme = scheme or get_scheme("ibug68")
-        images, shapes, names, skipped = project_training_data(project, scheme)
+        images, shapes, names, skipped = project_training_data(
+            project, scheme, source=args.talker or "auto")
         if len(images) < 2:
             project.close()
             raise CommandError(f"{src}: needs at least two fully annotated frames, has {len(images)}")
@@ -197,6 +198,109 @@ def _cmd_codebook(args) -> int:
     return 0
 
 
+def _cmd_track(args) -> int:
+    from .progress import console_progress
+    from .track_batch import TrackError, run_batch
+
+    settings = {"chunk_frames": args.chunk_frames} if args.chunk_frames else None
+    try:
+        summary = run_batch(args.project, media=args.media, model=args.model,
+                            settings=settings, workers=args.workers, scheduler=args.scheduler,
+                            force=args.force, progress=None if args.quiet else console_progress())
+    except TrackError as exc:
+        raise CommandError(str(exc)) from None
+    if args.json:
+        print(json.dumps(summary, indent=1))
+    else:
+        tot = summary["totals"]
+        print(f"model {summary['model']}: {tot['frames']} frames of {tot['media_tracked']} media "
+              f"in {tot['wall_seconds']} s ({tot['fps']} frames/s, {summary['workers']} "
+              f"workers), {tot['flagged_frames']} flagged; skipped {tot['media_skipped']} "
+              "already tracked")
+        for name, m in summary["media"].items():
+            print(f"  {name:<12} {m['frames']:6d} frames {m['fps']:8.1f} fps  "
+                  f"flagged {m['flagged_frames']:4d}  mean error {m['mean_error']}")
+        for e in summary["errors"]:
+            print(f"  error: {e['media']} {e['start']}-{e['stop']}: {e['error']}")
+    return 1 if summary["errors"] else 0
+
+
+def _smoothing_arg(text: str):
+    """``gcv`` | ``off`` | a float lam (frames^3) for ``--smoothing``."""
+    if text in ("gcv", "off"):
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected gcv, off or a number, got {text!r}") from None
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"the smoothing weight must be >= 0, got {text}")
+    return value
+
+
+def _cmd_synth(args) -> int:
+    from .alignment import AlignmentFormatError
+    from .codebook import CodebookError
+    from .export import VideoError
+    from .forced_align import AlignmentFailed
+    from .phones import UnknownPhoneError
+    from .progress import console_progress
+    from .render import RenderError, make_video
+    from .sentences import UnknownWordError
+    from .synth import SynthError
+
+    try:
+        summary = make_video(args.project, args.output, text=args.text, phones=args.phones,
+                             audio=args.audio, transcript=args.transcript, n_best=args.n,
+                             context=args.context, smoothing=args.smoothing, csv_path=args.csv,
+                             progress=None if args.quiet else console_progress())
+    except (RenderError, SynthError, CodebookError, VideoError, AlignmentFormatError,
+            UnknownPhoneError, UnknownWordError, AlignmentFailed, ValueError) as exc:
+        raise CommandError(str(exc)) from None
+    if args.json:
+        print(json.dumps(summary, indent=1))
+        return 0
+    print(f"wrote {summary['output']}: {summary['frames']} frames at {summary['fps']:g} fps, "
+          f"{summary['duration']:.2f} s, {'with' if summary['audio'] else 'no'} audio "
+          f"(phones from {summary['source']})")
+    print(f"phones: {summary['phones']}")
+    for note in summary["notes"]:
+        print(f"note: {note}")
+    t = summary["ms"]
+    print(f"time: input {t['input']:.0f} ms, synthesis {t['synthesis']:.1f} ms, "
+          f"render + encode {t['render_and_encode']:.0f} ms")
+    return 0
+
+
+def _cmd_eval(args) -> int:
+    from .codebook import CodebookError
+    from .evaluate import EvaluationError, evaluate_project
+    from .progress import console_progress
+
+    try:
+        ev = evaluate_project(args.project, n_values=tuple(args.n), context=args.context,
+                              smoothing=args.smoothing, seed=args.seed,
+                              progress=None if args.quiet else console_progress())
+    except (EvaluationError, CodebookError) as exc:
+        raise CommandError(str(exc)) from None
+    if args.json:
+        print(ev.to_json())
+        return 0
+    s = ev.settings
+    print(f"{s['held_out']} held-out sentences, codebook of {s['train_sentences']} training "
+          f"sentences ({s['observations']} observations); context {s['context']}, smoothing "
+          f"{s['smoothing']}; parameters in sd units, lm = lip landmark distance / mouth width")
+    print(ev.table())
+    for n in args.n:
+        lost = [f"{b} on {m}" for b in ("random", "viseme", "dominance")
+                for m in ("rmse", "r", "lm") if not ev.beats(f"N={n}", b, m)]
+        print(f"N={n}: " + ("beats every baseline on RMSE, r and lm" if not lost
+                            else "does not beat " + ", ".join(lost)))
+    for note in ev.notes:
+        print(f"note: {note}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="workbench",
@@ -209,6 +313,9 @@ def build_parser() -> argparse.ArgumentParser:
                                   ".csv files beside them")
     t.add_argument("-o", "--output", help="model file to write (.npz); required for folders")
     t.add_argument("--name", help="name of the model in the project")
+    t.add_argument("--talker", help="train on this talker's media only (a media name or "
+                                    "sample source; default: the one with the most annotated "
+                                    "frames)")
     t.add_argument("--variance", type=float, default=0.95,
                    help="variance fraction kept by both models (default 0.95)")
     t.add_argument("--shape-variance", type=float, help="override --variance for shape")
@@ -256,6 +363,51 @@ def build_parser() -> argparse.ArgumentParser:
     cb.add_argument("--json", action="store_true")
     cb.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     cb.set_defaults(func=_cmd_codebook)
+    tr = sub.add_parser("track", help="track the project's media with its latest model "
+                        "(predicted landmarks and a track per media; resumes what is stored)")
+    tr.add_argument("project", help="a project folder (or a sample folder, imported first)")
+    tr.add_argument("--media", action="append", metavar="NAME",
+                    help="track only this media (repeatable; default all)")
+    tr.add_argument("--model", help="model name or id (default the latest stored)")
+    tr.add_argument("--workers", type=int, default=1, help="parallel processes (default 1)")
+    tr.add_argument("--scheduler", metavar="ADDRESS",
+                    help="run the tasks on this Dask distributed scheduler instead")
+    tr.add_argument("--chunk-frames", type=int,
+                    help="frames per task and resume unit (default 1000)")
+    tr.add_argument("--force", action="store_true", help="re-track media already tracked")
+    tr.add_argument("--json", action="store_true", help="print the summary as JSON")
+    tr.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    tr.set_defaults(func=_cmd_track)
+    sy = sub.add_parser("synth", help="synthesise a talking-face video (Section 4) from text, "
+                        "a phone file, or audio with its transcript")
+    sy.add_argument("project", help="sample project folder with codebook.npz and model.npz")
+    src = sy.add_mutually_exclusive_group(required=True)
+    src.add_argument("--text", help="text to speak (Festival gives the phones and the audio)")
+    src.add_argument("--phones", metavar="FILE",
+                     help="phones with durations: HTK .lab, TextGrid, .csv or Festival .segs")
+    src.add_argument("--transcript", help="words of --audio (pocketsphinx forced alignment)")
+    sy.add_argument("--audio", metavar="WAV",
+                    help="soundtrack: with --transcript (aligned) or --phones (as it is)")
+    sy.add_argument("-o", "--output", required=True, metavar="OUT.mp4")
+    sy.add_argument("--n", type=int, default=3, help="N best examples blended (default 3)")
+    sy.add_argument("--context", type=int, default=1, help="context width C of Eq. 5 (default 1)")
+    sy.add_argument("--smoothing", type=_smoothing_arg, default="gcv",
+                    help="gcv (default), off, or a spline weight lam (frames^3)")
+    sy.add_argument("--csv", metavar="FILE", help="also write the parameter trajectory as CSV")
+    sy.add_argument("--json", action="store_true")
+    sy.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    sy.set_defaults(func=_cmd_synth)
+    ev = sub.add_parser("eval", help="objective evaluation on the held-out sentences against "
+                        "baselines (random, viseme lookup, Cohen-Massaro)")
+    ev.add_argument("project", help="sample project folder with codebook.npz and model.npz")
+    ev.add_argument("--n", type=int, nargs="+", default=[1, 3, 5],
+                    help="values of N to evaluate (default 1 3 5)")
+    ev.add_argument("--context", type=int, default=1)
+    ev.add_argument("--smoothing", type=_smoothing_arg, default="gcv")
+    ev.add_argument("--seed", type=int, default=0, help="seed of the random baseline")
+    ev.add_argument("--json", action="store_true")
+    ev.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    ev.set_defaults(func=_cmd_eval)
     p.subcommands = sub  # so the GUI package can add its own (``gui``)
     return p
 

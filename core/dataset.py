@@ -17,7 +17,7 @@ from .landmarks import Scheme, get_scheme, scheme_for_point_count
 from .progress import Reporter
 
 __all__ = ["AnnotatedSet", "DatasetError", "load_annotated_folder", "read_image", "IMAGE_EXTENSIONS",
-           "to_scheme", "project_training_data"]
+           "to_scheme", "project_training_data", "media_source", "default_training_source"]
 
 IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 LANDMARK_SUFFIXES = (".pts", ".ljson", ".json", ".csv")
@@ -129,15 +129,36 @@ def to_scheme(points: np.ndarray, source: str | None, scheme: Scheme) -> np.ndar
     return None
 
 
-def project_training_data(project, scheme: Scheme, rep: Reporter | None = None):
+def media_source(media) -> str:
+    """The talker a media shows: its ``source`` attribute (sample projects), else its name."""
+    return str((getattr(media, "attributes", None) or {}).get("source") or media.name)
+
+
+def default_training_source(project) -> str | None:
+    """The source (talker) with the most user-annotated frames: one person per model."""
+    if not hasattr(project, "annotated_frames"):  # a minimal project: take every media
+        return None
+    counts: dict[str, int] = {}
+    for m in project.media():
+        counts[media_source(m)] = counts.get(media_source(m), 0) + len(project.annotated_frames(m.id))
+    counts = {k: v for k, v in counts.items() if v}
+    return max(counts, key=counts.get) if counts else None
+
+
+def project_training_data(project, scheme: Scheme, rep: Reporter | None = None,
+                          source: str | None = "auto"):
     """(images, shapes, names, skipped) from ``project``'s user landmark sets.
 
+    A model is of one person: only media of ``source`` (see :func:`media_source`) are used;
+    ``"auto"`` takes :func:`default_training_source`, None takes every media.
     Frames with unplaced (NaN) points or landmarks of another scheme are skipped and counted
     in ``skipped`` (a dict reason -> count). ``rep`` reports progress and checks cancellation.
     """
     rep = rep or Reporter()
-    media = {m.id: m for m in project.media()}
-    rows = list(project.iter_landmarks(kind="user"))
+    if source == "auto":
+        source = default_training_source(project)
+    media = {m.id: m for m in project.media() if source is None or media_source(m) == source}
+    rows = [r for r in project.iter_landmarks(kind="user") if r.media_id in media]
     images, shapes, names = [], [], []
     skipped = {"unplaced points": 0, "another scheme": 0}
     for k, row in enumerate(rows):

@@ -422,6 +422,11 @@ class ProjectContent:
                         self.add_video(root / src["video"], src["name"],
                                        attributes={"source": src["name"]})
                         n_media += 1
+                        for a in src.get("annotated", []):  # placed by hand on the real clip
+                            self.set_landmarks(src["name"], int(a["frame"]),
+                                               read_pts(root / a["points"]), provenance="manual",
+                                               scheme=scheme, source=a["points"])
+                            n_user += 1
                         continue
                     for s in src.get("sentences", []):
                         m = self.add_video(root / s["video"], s["id"], attributes={

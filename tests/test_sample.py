@@ -133,6 +133,11 @@ def test_manifest_readme_and_the_real_clip(project):
     assert "truth.npz" in (d / "README.txt").read_text()
     car = probe(d / on_disk["sources"][1]["video"])
     assert (car.width, car.height, car.n_frames, car.has_audio) == (176, 144, 120, False)
+    hand = on_disk["sources"][1]["annotated"]
+    assert [a["frame"] for a in hand] == [0, 40, 60, 80, 119]
+    for a in hand:
+        pts = read_pts(d / a["points"])
+        assert pts.shape == (68, 2) and (pts >= 0).all() and (pts[:, 0] < 176).all()
 
 
 def test_contact_sheet(project, tmp_path):

@@ -420,8 +420,10 @@ def test_import_sample_in_place(sample):
             expected = np.load(d / s["truth"])["landmarks"]
             assert frames.tolist() == list(range(len(expected)))
             np.testing.assert_array_equal(truth, expected.astype(np.float64))
-        n_user = sum(len(p.annotated_frames(m.id)) for m in media.values())
+        n_user = sum(len(p.annotated_frames(m.id)) for m in media.values() if m.name != "carphone")
         assert n_user == len(manifest["annotated"]) == 8
+        hand = manifest["sources"][1]["annotated"]  # the carphone frames placed by hand
+        assert p.annotated_frames("carphone").tolist() == [a["frame"] for a in hand]
         for a in manifest["annotated"]:
             got = p.get_landmarks(a["sentence"], a["frame"])
             assert got.provenance == "manual" and got.source == a["points"]
@@ -437,7 +439,8 @@ def test_import_sample_elsewhere_is_all_or_nothing(sample, tmp_path):
     d, manifest = sample
     with Project.create(tmp_path / "elsewhere") as p:
         summary = p.import_sample(d)
-        assert summary.media == 4 and summary.user_landmarks == 8 and summary.alignments == 3
+        n_hand = len(manifest["sources"][1]["annotated"])
+        assert summary.media == 4 and summary.user_landmarks == 8 + n_hand and summary.alignments == 3
         assert summary.truth_frames == sum(s["n_frames"] for s in manifest["sources"][0]["sentences"])
         assert all(Path(m.path).is_absolute() for m in p.media())
         with pytest.raises(StoreError, match="already exists"):

@@ -121,6 +121,7 @@ class TrainThread(QtCore.QThread):
         self.settings = settings
         self.project = project
         self.training_data = training_data
+        self.source = "auto"  # which talker's frames; set by the view from the current media
         self._cancel = threading.Event()
 
     def cancel(self) -> None:
@@ -168,8 +169,8 @@ class TrainThread(QtCore.QThread):
             own = hasattr(self.project, "reopen")
             project = self.project.reopen() if own else self.project
             try:
-                images, shapes, names, skipped = project_training_data(project, scheme,
-                                                                       rep.sub(0.0, 0.3))
+                images, shapes, names, skipped = project_training_data(
+                    project, scheme, rep.sub(0.0, 0.3), source=self.source)
             finally:
                 if own:
                     project.close()
@@ -272,6 +273,12 @@ class TrainPanel(QtWidgets.QGroupBox):
             return False
         self._project = project
         self.thread = TrainThread(settings, None if data else project, data, self)
+        media = getattr(self.session, "media", None)
+        if (media is not None and hasattr(project, "annotated_frames")
+                and len(project.annotated_frames(media.id))):
+            from core.dataset import media_source
+
+            self.thread.source = media_source(media)  # the talker on screen, if annotated
         self.thread.progress.connect(self._on_progress)
         self.thread.succeeded.connect(self._on_trained)
         self.thread.failed.connect(self._on_failed)
