@@ -14,10 +14,6 @@ from workbench.frames import FrameLoader
 from workbench.session import Session
 from workbench.shortcuts import CheatSheet, ShortcutRegistry
 
-PENDING = {
-    "Synthesis": "Unit-selection synthesis with audio preview and video export: arrives with "
-                 "the synthesis issue.",
-}
 ORG, APP = "talking-face-workbench", "workbench"
 
 
@@ -65,7 +61,9 @@ class MainWindow(QtWidgets.QMainWindow):
         from workbench.views.codebook_view import CodebookView
 
         self.views["Codebook"] = CodebookView(self.session)
-        self.views["Synthesis"] = _pending(PENDING["Synthesis"])
+        from workbench.views.synth_view import SynthView
+
+        self.views["Synthesis"] = SynthView(self.session)
         for name, widget in self.views.items():
             self.tabs.addTab(widget, name)
         self.tabs.currentChanged.connect(self._on_tab)
