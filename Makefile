@@ -12,8 +12,12 @@ SAMPLE ?= sample_project
 run: setup $(SAMPLE)/project.json
 	$(PY) -m workbench gui $(SAMPLE)
 
+# the sample with a model trained on its hand-annotated frames and the synthesis codebook
 $(SAMPLE)/project.json:
-	$(PY) -m workbench sample $(SAMPLE)
+	$(PY) -m workbench sample $(SAMPLE).partial
+	$(PY) -m workbench train $(SAMPLE).partial -o $(SAMPLE).partial/model.npz -q
+	$(PY) -m workbench codebook $(SAMPLE).partial -q > /dev/null
+	mv $(SAMPLE).partial $(SAMPLE)
 
 test: setup
 	QT_QPA_PLATFORM=offscreen $(PY) -m pytest -q

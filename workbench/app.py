@@ -238,6 +238,8 @@ class MainWindow(QtWidgets.QMainWindow):
                 QtWidgets.QApplication.processEvents()
                 QtCore.QThread.msleep(10)
             view = self.views[name]
+            if hasattr(view, "prepare_screenshot"):
+                view.prepare_screenshot()
             if hasattr(view, "fit_view"):
                 view.fit_view()
                 QtWidgets.QApplication.processEvents()

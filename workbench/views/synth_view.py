@@ -819,6 +819,24 @@ class SynthView(QtWidgets.QWidget):
         for pane in (self.preview.synth_pane, self.preview.original_pane):
             pane.vb.autoRange(padding=0.0)
 
+    def prepare_screenshot(self) -> None:
+        """For ``workbench gui --screenshot``: synthesise the first held-out sentence and show
+        its middle frame (waits for the background job, at most a minute)."""
+        import time as _time
+
+        if self.codebook is None or self.is_busy():
+            return
+        self.input_panel.set_mode("heldout")
+        if not self.synthesise():
+            return
+        t0 = _time.monotonic()
+        while self.is_busy() and _time.monotonic() - t0 < 60:
+            QtWidgets.QApplication.processEvents()
+            _time.sleep(0.01)
+        QtWidgets.QApplication.processEvents()
+        if self.utterance is not None:
+            self.seek(len(self.utterance.frames) // 2)
+
     def shutdown(self, timeout_ms: int = 15000) -> None:
         """Stop playback, cancel a running job and wait for it, remove the temporary files."""
         self.playback.stop()
@@ -826,3 +844,4 @@ class SynthView(QtWidgets.QWidget):
             self.job.cancel()
             self.job.wait(timeout_ms)
         self._tmp.cleanup()
+
