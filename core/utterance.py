@@ -1,0 +1,176 @@
+"""Utterances for the synthesis view and command line: input -> phones -> parameters -> frames.
+
+:func:`compute_utterance` turns a request (text, a phone file, audio + transcript, or a held-out
+sentence of the codebook) into an :class:`Utterance`: the phone segments, the
+:func:`core.synth.synthesize_parameters` result, the rendered frames, the audio, and for a
+held-out sentence its original trajectory and frames. Qt-free, so views run it in a background
+job and tests call it directly.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Utterance", "compute_utterance", "reweight_codebook"]
+
+
+@dataclass(eq=False)
+class Utterance:
+    """A synthesised utterance, ready to preview.
+
+    Attributes
+    ----------
+    result : core.synth.SynthResult. frames : (n, H, W, 3) uint8, one per result frame.
+    audio : the soundtrack (wav or any audio file) or None. source : how the phones were
+    obtained ("festival", "phone file", "forced alignment", "held-out"). label : the text,
+    file or sentence. sentence : the held-out sentence id or None. original : (n, K) the
+    held-out sentence's own raw parameters at ``result.times`` (None otherwise).
+    original_frames : (m, H, W, 3) its video frames; original_index : (n,) the original
+    frame shown with each synthesised frame. gamma : the gamma used. workdir : its files.
+    """
+
+    result: object
+    frames: np.ndarray
+    audio: Path | None
+    source: str
+    label: str
+    sentence: str | None = None
+    original: np.ndarray | None = None
+    original_frames: np.ndarray | None = None
+    original_index: np.ndarray | None = None
+    gamma: float = 0.0
+    workdir: Path | None = None
+    codebook: object = None
+
+
+def reweight_codebook(codebook, gamma: float):
+    """The codebook with ``S' = S ** (gamma / codebook.gamma)`` (= ``exp(-gamma D)``, Eq. 4),
+    sharing every other array; ``codebook`` itself when gamma is its own."""
+    gamma = float(gamma)
+    if not gamma > 0:
+        raise ValueError(f"gamma must be > 0, got {gamma}")
+    if gamma == float(codebook.gamma):
+        return codebook
+    S = np.power(np.asarray(codebook.S, float), gamma / float(codebook.gamma))
+    return dataclasses.replace(codebook, S=S, gamma=gamma)
+
+
+def _check_words(text: str) -> None:
+    from core.sentences import load_cmudict, words_of
+
+    table = load_cmudict()
+    unknown = list(dict.fromkeys(w for w in words_of(text) if w not in table))
+    if unknown:
+        listed = ", ".join(repr(w) for w in unknown)
+        raise ValueError(f"unknown word{'s' if len(unknown) > 1 else ''} {listed}: not in the "
+                         "CMU pronouncing dictionary (Festival would only guess by "
+                         "letter-to-sound rules). Rephrase, spell numbers out, or tick "
+                         "'Allow words outside CMUdict'.")
+
+
+def compute_utterance(request: dict, codebook, model, *, n_best: int = 3, context: int = 1,
+                      smoothing="gcv", gamma: float | None = None, fps: float | None = None,
+                      size=None, workdir=None, progress=None, cancel=None) -> Utterance:
+    """Input -> phones -> parameters (Section 4) -> frames, off the GUI thread (no Qt).
+
+    ``request``: ``{"mode": "text", "text", "lts"}``, ``{"mode": "phones", "phones", "audio"}``,
+    ``{"mode": "audio", "audio", "transcript"}`` or ``{"mode": "heldout", "sentence", "video"}``.
+    ``codebook`` the loaded codebook (``gamma`` re-weights it, :func:`reweight_codebook`);
+    ``size`` (H, W) of the frames (None: the landmarks' extent); files go to ``workdir``.
+    """
+    from core.progress import Reporter
+    from core.render import render_frames, utterance_phones
+    from core.synth import SynthError, synthesize_parameters
+
+    rep = Reporter(progress, cancel)
+    workdir = Path(workdir or tempfile.mkdtemp(prefix="tfw-utt-"))
+    workdir.mkdir(parents=True, exist_ok=True)
+    fps = float(fps or codebook.settings.get("fps", 25.0))
+    mode, sid, video = request.get("mode"), None, None
+    rep.step(0.0, "phones and durations")
+    if mode == "text":
+        text = (request.get("text") or "").strip()
+        if not text:
+            raise ValueError("type a sentence to synthesise")
+        if not request.get("lts"):
+            _check_words(text)
+        segs, audio, source = utterance_phones(text=text, workdir=workdir)
+        label = text
+    elif mode == "phones":
+        phones = request.get("phones")
+        if not phones:
+            raise ValueError("choose a phone file (HTK .lab, TextGrid, CSV or .segs)")
+        if not Path(phones).is_file():
+            raise ValueError(f"{phones}: no such phone file")
+        audio = request.get("audio")
+        if audio and not Path(audio).is_file():
+            raise ValueError(f"{audio}: no such audio file")
+        segs, audio, source = utterance_phones(phones=phones, audio=audio or None)
+        label = Path(phones).name
+    elif mode == "audio":
+        audio, transcript = request.get("audio"), (request.get("transcript") or "").strip()
+        if not audio or not transcript:
+            raise ValueError("choose the audio and type its transcript")
+        if not Path(audio).is_file():
+            raise ValueError(f"{audio}: no such audio file")
+        segs, audio, source = utterance_phones(audio=audio, transcript=transcript,
+                                               workdir=workdir)
+        label = transcript
+    elif mode == "heldout":
+        from core.export import VideoError, read_audio, write_wav
+
+        sid, video = request.get("sentence"), request.get("video")
+        if not sid or sid not in codebook.alignments:
+            raise ValueError(f"no held-out sentence {sid!r} in the codebook")
+        segs, audio, source, label = list(codebook.alignments[sid].phones), None, "held-out", sid
+        if video:
+            try:
+                samples, rate = read_audio(video)
+                audio = workdir / f"{sid}.wav"
+                write_wav(audio, samples, rate)
+            except VideoError:  # a silent video: no soundtrack
+                audio = None
+    else:
+        raise ValueError(f"unknown input mode {mode!r}")
+    rep.step(0.12, "unit selection")
+    cb = codebook if gamma is None else reweight_codebook(codebook, gamma)
+    res = synthesize_parameters(cb, segs, n_best=n_best, context=context, smoothing=smoothing,
+                                fps=fps, exclude_sentences=(sid,) if sid else ())
+    if len(res) == 0:
+        raise SynthError("the utterance is shorter than one frame")
+    end = 0.9 if video else 0.97
+    frames = np.stack(list(render_frames(model, res.params, n_shape=res.n_shape, pose=res.pose,
+                                         size=size, progress=rep.sub(0.15, end).step,
+                                         cancel=cancel)))
+    utt = Utterance(res, frames, Path(audio) if audio else None, source, label, sid,
+                    gamma=float(cb.gamma), workdir=workdir, codebook=codebook)
+    if sid:
+        utt.original = np.asarray(codebook.trajectories[sid](res.times))
+        if video:
+            from core.export import VideoReader
+
+            sub = rep.sub(end, 1.0)
+            with VideoReader(video) as reader:
+                vfps = reader.info.fps or fps
+                idx = np.clip(np.round(res.times * vfps).astype(int), 0, len(reader) - 1)
+                stop = int(idx.max()) + 1
+                got = []
+                for i, fr in enumerate(reader.iter_frames(0, stop)):
+                    sub.step(i / stop, f"original frame {i + 1}/{stop}")
+                    got.append(fr)
+            utt.original_frames, utt.original_index = np.stack(got), idx
+    rep.step(1.0, f"{len(res)} frames")
+    return utt
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
