@@ -214,9 +214,9 @@ def _cmd_track(args) -> int:
     else:
         tot = summary["totals"]
         print(f"model {summary['model']}: {tot['frames']} frames of {tot['media_tracked']} media "
-              f"in {tot['wall_seconds']} s ({tot['fps']} frames/s, {summary['workers']} "
-              f"workers), {tot['flagged_frames']} flagged; skipped {tot['media_skipped']} "
-              "already tracked")
+              f"in {tot['tracking_wall_seconds']} s ({tot['fps']} frames/s, "
+              f"{summary['workers']} workers), {tot['flagged_frames']} flagged; skipped "
+              f"{tot['media_skipped']} already tracked")
         for name, m in summary["media"].items():
             print(f"  {name:<12} {m['frames']:6d} frames {m['fps']:8.1f} fps  "
                   f"flagged {m['flagged_frames']:4d}  mean error {m['mean_error']}")
@@ -367,9 +367,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "(predicted landmarks and a track per media; resumes what is stored)")
     tr.add_argument("project", help="a project folder (or a sample folder, imported first)")
     tr.add_argument("--media", action="append", metavar="NAME",
-                    help="track only this media (repeatable; default all)")
+                    help="track this media (repeatable; default every media of the "
+                         "model's talker)")
     tr.add_argument("--model", help="model name or id (default the latest stored)")
-    tr.add_argument("--workers", type=int, default=1, help="parallel processes (default 1)")
+    tr.add_argument("--workers", type=int, default=1,
+                    help="parallel processes (default 1; not used with --scheduler)")
     tr.add_argument("--scheduler", metavar="ADDRESS",
                     help="run the tasks on this Dask distributed scheduler instead")
     tr.add_argument("--chunk-frames", type=int,

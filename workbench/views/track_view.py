@@ -12,12 +12,15 @@ from __future__ import annotations
 import numpy as np
 from PySide6 import QtWidgets
 
+from core import track
 from workbench.commands import LandmarkState
 from workbench.items import FIXED
 from workbench.jobs import Job, JobBar
 from workbench.views.annotate import AnnotateView
 
 __all__ = ["TrackView"]
+
+CHECKS_AND_FAILED = track.CHECKS | track.FAILED  # what needs review (REINIT alone does not)
 
 
 class TrackView(AnnotateView):
@@ -66,18 +69,19 @@ class TrackView(AnnotateView):
         if m is None or p is None:
             self.seekbar.set_metric(None)
             return
-        rows = p.tracks(m)
-        if not rows:
+        from core.track import load_track
+
+        self.arrays = load_track(p, m)  # every stored chunk of the latest model, merged
+        if self.arrays is None:
             self.seekbar.set_metric(None)
             self.summary.setText("No track yet: press Track media (needs a model).")
             return
-        self.arrays = p.get_arrays(rows[-1].arrays_hash)
         err = np.full(m.n_frames, np.nan)
         frames = self.arrays["frames"].astype(int)
         err[frames] = self.arrays["error"]
         self.seekbar.set_metric(err)
         flags = self.arrays["flags"].astype(int)
-        self.flagged = np.sort(frames[(flags & ~_REINIT_BIT()) != 0])
+        self.flagged = np.sort(frames[(flags & CHECKS_AND_FAILED) != 0])
         self.summary.setText(
             f"Track of {len(frames)} frames: mean fit error {np.nanmean(self.arrays['error']):.1f} "
             f"grey levels, {len(self.flagged)} frames flagged for review (N / Shift+N).")
@@ -176,19 +180,8 @@ class TrackView(AnnotateView):
         self.jobs.shutdown(timeout_ms)
 
 
-def _REINIT_BIT() -> int:
-    try:
-        from core.track import REINIT
-    except ImportError:
-        return 0
-    return int(REINIT)
-
-
 def _reasons(flags: int) -> list[str]:
-    try:
-        from core import track
-    except ImportError:
-        return []
-    names = [("HIGH_ERROR", "high fit error"), ("OUTLIER", "implausible shape"),
-             ("JUMP", "sudden jump"), ("REINIT", "re-initialised"), ("FAILED", "failed")]
-    return [text for attr, text in names if flags & int(getattr(track, attr, 0))]
+    names = [(track.HIGH_ERROR, "high fit error"), (track.OUTLIER, "implausible shape"),
+             (track.JUMP, "sudden jump"), (track.REINIT, "re-initialised"),
+             (track.FAILED, "failed")]
+    return [text for bit, text in names if flags & bit]
