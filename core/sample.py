@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import multiprocessing
 import os
 import shutil
 import tempfile
@@ -189,7 +190,9 @@ def build_sample(out_dir: str | Path, seed: int = 0, *, limit: int | None = None
                 facts[job.stem] = _render_sentence(job)
                 rep.step(0.05 + 0.85 * (k + 1) / len(jobs), f"rendered {job.stem}")
         else:
-            with ProcessPoolExecutor(n_workers) as pool:
+            # spawn, not fork: forking a process that runs Qt or other threads can deadlock
+            ctx = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(n_workers, mp_context=ctx) as pool:
                 for k, res in enumerate(pool.map(_render_sentence, jobs)):
                     facts[res["stem"]] = res
                     rep.step(0.05 + 0.85 * (k + 1) / len(jobs), f"rendered {res['stem']}")
