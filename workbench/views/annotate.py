@@ -139,6 +139,7 @@ class AnnotateView(QtWidgets.QWidget):
 
     def _on_media(self, media) -> None:
         self.image = None
+        self._shown = -1
         self.image_item.clear()
         if media is None:
             self.frame_label.setText("no media")
@@ -163,8 +164,18 @@ class AnnotateView(QtWidgets.QWidget):
             return
         self.seekbar.set_current(index)
         self.frame_label.setText(f"frame {index + 1} / {m.n_frames}")
-        self.loader.request(m, index)
+        if not self.isVisible():  # a hidden view (Annotate or Track) catches up when shown,
+            self._stale = True    # so a frame change is decoded once, not once per view
+            return
+        self._stale = False
+        if self._shown != index or self.image is None:
+            self.loader.request(m, index)
         self._load_landmarks()
+
+    def showEvent(self, event) -> None:
+        super().showEvent(event)
+        if getattr(self, "_stale", False):
+            self._on_frame(self.session.frame)
 
     def _on_frame_ready(self, media_id: int, index: int, img) -> None:
         m = self.session.media
