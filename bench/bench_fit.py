@@ -4,12 +4,13 @@ Run from the repository root: ``python -m bench.bench_fit``. Prints JSON lines:
 
 * ``fit_<algorithm>``: median ms per fit, ``fits_per_s``, ``ms_per_iter`` (whole-fit time over
   the iterations of all levels, so per-fit overheads included) and mean iterations
-  for "project-out", "simultaneous" and "alternating" (2 levels, greyscale, eps 1e-3 px, max
-  30 iterations per level) on a 68-point model of ~9,500 grey reference pixels, from the
+  for "project-out", "simultaneous" and "alternating" (2 levels, greyscale, eps 0.01 px, max
+  30 iterations per level; ``fit_project-out_eps0.001`` the same with eps 0.001 px) on a 68-point model of ~9,500 grey reference pixels, from the
   test-style perturbed starts (5% of the face width translation, 5% scale, 5 degrees, 0.5 sd
   of shape noise) on held-out frames. Goal: >= 300 fits/s for project-out (menpofit's
   project-out IC takes ~30 ms per fit, 11 iterations, on a 9,000-pixel grey 68-point model on
   this machine -- quoted from the project's REFERENCE notes, not measured here).
+  ``mean_point_error_px``: mean landmark error against the truth after the fit.
 * ``convergence_<algorithm>``: Matthews & Baker-style convergence rates: the percentage of
   trials whose final mean point error is < 1.5 px, against the point-to-point RMS distance of
   the starting shape from the truth (multiples 0.5, 1, 2, 3, 4, 5, 6 of 4% of the face
@@ -35,6 +36,8 @@ from core.fit import AAMFitter
 from core.model import FaceModel
 
 ALGOS = ("project-out", "simultaneous", "alternating")
+VARIANTS = (("project-out", 1e-2), ("project-out", 1e-3), ("simultaneous", 1e-2),
+            ("alternating", 1e-2))
 MULTIPLES = (0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
 
 
@@ -79,16 +82,17 @@ def main() -> None:
     model, imgs, gts, width = _model()
     info = dict(n_pixels=model.appearance.n_pixels, n_points=model.n_points,
                 shape_modes=model.shape.n_modes, appearance_modes=model.appearance.n_modes,
-                greyscale=True, n_levels=2, eps_px=1e-3, max_iters=30)
+                greyscale=True, n_levels=2, max_iters=30)
     rng = np.random.default_rng(0)
     jobs = [(imgs[i], _test_start(model, gts[i], rng, width), gts[i]) for i in range(len(imgs))]
-    for algo in ALGOS:
+    for algo, eps in VARIANTS:
         t0 = time.perf_counter()
-        f = AAMFitter(model, algorithm=algo)
+        f = AAMFitter(model, algorithm=algo, eps=eps)
         build = time.perf_counter() - t0
         results = [f.fit(img, s0) for img, s0, _ in jobs]
         iters = [r.n_iters for r in results]
-        ok = np.mean([_point_error(r.landmarks, gt) < 1.5 for r, (_, _, gt) in zip(results, jobs)])
+        errs = [_point_error(r.landmarks, gt) for r, (_, _, gt) in zip(results, jobs)]
+        ok = np.mean(np.array(errs) < 1.5)
         k = [0]
 
         def one():
@@ -102,16 +106,18 @@ def main() -> None:
             n_it += f.fit(img, s0).n_iters
         per_iter = (time.perf_counter() - t0) / n_it
         med = float(np.median(secs))
-        extra = dict(info, algorithm=algo, fits_per_s=round(1.0 / med, 1),
+        extra = dict(info, algorithm=algo, eps_px=eps, fits_per_s=round(1.0 / med, 1),
                      best_ms=round(float(np.min(secs)) * 1e3, 3),
                      ms_per_iter=round(per_iter * 1e3, 4),
                      mean_iters=round(float(np.mean(iters)), 2),
                      level_pixels=[lv.n_pixels for lv in f.levels],
-                     success_rate=round(float(ok), 3), build_s=round(build, 3),
+                     success_rate=round(float(ok), 3),
+                     mean_point_error_px=round(float(np.mean(errs)), 4), build_s=round(build, 3),
                      load_avg_1min=round(os.getloadavg()[0], 2))
+        name = f"fit_{algo}" if eps == 1e-2 else f"fit_{algo}_eps{eps:g}"
         if algo == "project-out":
             extra.update(goal_fits_per_s=300, menpofit_reference_ms=30.0)
-        report(f"fit_{algo}", secs, **extra)
+        report(name, secs, **extra)
     # --- convergence rate vs perturbation magnitude (Matthews & Baker 2004, Fig. 7 style) ----
     base = 0.04 * width
     n_trials = 40

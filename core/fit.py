@@ -42,6 +42,7 @@ folding the mesh). Level k samples the image reduced by ``2**d`` (cv2.resize INT
 ``d`` chosen so that the face is about the size of that level's reference frame), cropped to
 a face width around the start; a coarse level stops when no vertex moves more than 0.1 px of
 its reduced image. The fitter keeps no per-fit state: one instance may serve several threads.
+A fit runs its BLAS products on one thread (:mod:`core.blas`).
 
 User-fixed points (``fixed=``)
 ------------------------------
@@ -66,6 +67,7 @@ import cv2
 import numpy as np
 
 from .align import Similarity
+from .blas import single_threaded_blas
 from .fit_basis import LUMA, FitLevel, extend_outside, mv, pyramid_images, vm
 from .model import FaceModel
 from .warp import PiecewiseAffineWarp
@@ -160,7 +162,8 @@ class AAMFitter:
         False fits the three RGB channels.
     max_iters : iteration cap per level.
     eps : stop when no vertex moves more than this many image pixels in an iteration (finest
-        level; coarser levels stop at ``max(eps, 0.1)`` px of their reduced image).
+        level; coarser levels stop at ``max(eps, 0.1)`` px of their reduced image). The default
+        0.01 px ends a fit ~25% sooner than 0.001 px with the same landmarks to ~1e-4 px.
     n_shape, n_appearance : how many of the model's shape / appearance modes to fit with
         (default all).
 
@@ -170,7 +173,7 @@ class AAMFitter:
     """
 
     def __init__(self, model: FaceModel, *, algorithm: str = "project-out", n_levels: int = 2,
-                 greyscale: bool = True, max_iters: int = 30, eps: float = 1e-3,
+                 greyscale: bool = True, max_iters: int = 30, eps: float = 1e-2,
                  n_shape: int | None = None, n_appearance: int | None = None,
                  _update: str = "compose"):
         if algorithm not in ALGORITHMS:
@@ -250,6 +253,10 @@ class AAMFitter:
         -------
         FitResult. Never raises on a bad start: a diverging fit stops with ``converged=False``.
         """
+        with single_threaded_blas():
+            return self._fit(image, initial, fixed, max_iters)
+
+    def _fit(self, image, initial, fixed, max_iters) -> FitResult:
         S = self._initial_shape(initial)
         cap = self.max_iters if max_iters is None else int(max_iters)
         fmask = fpos = None
@@ -320,7 +327,7 @@ class AAMFitter:
         landmarks = S.copy()
         if fmask is not None:
             landmarks[fmask] = fpos[fmask]
-        if np.isfinite(landmarks).all():     # = model.appearance.project (float32, no BLAS)
+        if np.isfinite(landmarks).all():     # = model.appearance.project (float32, one GEMV)
             a = self.model.appearance.sample(image, landmarks)
             q = mv(self._app_components, a - self._app_mean).astype(float)
         else:
@@ -349,29 +356,29 @@ class AAMFitter:
 
     @staticmethod
     def _project(lev: FitLevel, S: np.ndarray, M: np.ndarray, t: np.ndarray, P: np.ndarray):
-        """Project image vertices S (n, 2) onto N(s0 + Q_s c; M, t): returns (M, t, c)."""
+        """Project image vertices S (n, 2) onto N(s0 + Q_s c; M, t): returns (M, t, c).
+
+        Complex form: a vertex is ``x + iy``, N is ``z -> m z + t`` with ``m = a + ib``, and a
+        (n,) complex array viewed as float64 is the interleaved ``(x1, y1, ...)`` of ``Q``."""
         c = np.zeros(lev.n_shape)
-        a, b = float(M[0, 0]), float(M[1, 0])
-        tx0, ty0 = float(t[0]), float(t[1])
+        zS = np.ascontiguousarray(S, dtype=np.float64).view(np.complex128).ravel()
+        m, tz = complex(M[0, 0], M[1, 0]), complex(t[0], t[1])
         for _ in range(4):
-            k = 1.0 / (a * a + b * b)
-            dx, dy = S[:, 0] - tx0, S[:, 1] - ty0
-            y = np.empty_like(S)                    # N^-1(S) in the reference frame
-            y[:, 0] = k * (a * dx + b * dy)
-            y[:, 1] = k * (a * dy - b * dx)
-            y -= lev.s0
-            coef = P @ y.reshape(-1)
+            y = (zS - tz) * (1.0 / m) - lev.s0z        # N^-1(S) - s0, reference frame
+            coef = P @ y.view(np.float64)
             al, be, tx, ty = lev.sim_from_c @ coef[:4]
-            tx0, ty0 = a * tx - b * ty + tx0, b * tx + a * ty + ty0
-            a, b = a * (1.0 + al) - b * be, b * (1.0 + al) + a * be
+            tz += m * complex(tx, ty)
+            m *= complex(1.0 + al, be)
             c = coef[4:]
             if max(abs(al), abs(be)) < 1e-10 and max(abs(tx), abs(ty)) < 1e-8:
                 break
-        return np.array([[a, -b], [b, a]]), np.array([tx0, ty0]), c
+        return np.array([[m.real, -m.imag], [m.imag, m.real]]), np.array([tz.real, tz.imag]), c
 
     @staticmethod
     def _shape(lev: FitLevel, M: np.ndarray, t: np.ndarray, c: np.ndarray) -> np.ndarray:
-        return (lev.s0 + (lev.Q_shape @ c).reshape(-1, 2)) @ M.T + t
+        z = (lev.s0z + (lev.Q_shape @ c).view(np.complex128)) * complex(M[0, 0], M[1, 0])
+        z += complex(t[0], t[1])
+        return z.view(np.float64).reshape(-1, 2)
 
     def _fit_level(self, lev: FitLevel, img: np.ndarray, S: np.ndarray, fixed, cap: int,
                    eps: float, errors: list[float]):

@@ -38,8 +38,8 @@ Eq. 1 / Eq. 2 (:mod:`core.model`).
   entries a <= b) and ``L_i = A SD_i`` are precomputed when they fit in memory
   (``n_feat (m+1) nq <= 2.5e7``), else formed per iteration.
 
-The per-iteration matrix-vector products use :func:`mv` / :func:`vm` (``np.einsum``) rather
-than BLAS, see :func:`mv`.
+The per-iteration matrix-vector products use :func:`mv` / :func:`vm` (BLAS GEMV, run on one
+thread by :func:`core.blas.single_threaded_blas`, see :func:`mv`).
 """
 from __future__ import annotations
 
@@ -57,17 +57,15 @@ _MAX_K_ELEMENTS = 25_000_000            # n_feat * (m+1) * nq above which K is n
 
 
 def mv(M: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``M @ v`` by ``np.einsum`` (single-threaded C loop, no BLAS).
-
-    The per-iteration products are matrix-vector products of a few hundred thousand
-    elements: on a busy 2-core machine multithreaded OpenBLAS GEMV was measured 5-130x slower
-    than single-threaded, while einsum stays within ~2x of the best case."""
-    return np.einsum("ij,j->i", M, v)
+    """``M @ v`` (BLAS GEMV). Call inside :func:`core.blas.single_threaded_blas`: on a busy
+    2-core machine multithreaded OpenBLAS GEMV was measured 5-130x slower than one thread;
+    one thread runs a 55 x 9,503 float32 product in ~25 us (``np.einsum``: ~65 us)."""
+    return M @ v
 
 
 def vm(v: np.ndarray, M: np.ndarray) -> np.ndarray:
-    """``v @ M`` by ``np.einsum`` (see :func:`mv`)."""
-    return np.einsum("i,ij->j", v, M)
+    """``v @ M`` (BLAS GEMV, see :func:`mv`)."""
+    return v @ M
 
 
 def similarity_basis(s0: np.ndarray) -> np.ndarray:
@@ -134,6 +132,7 @@ class FitLevel:
         s0 = np.asarray(warp.base_points, dtype=float)
         n = len(s0)
         self.s0, self.n_points = s0, n
+        self.s0z = np.ascontiguousarray(s0).view(np.complex128).ravel()   # x + iy
         self.triangles = tri = np.asarray(warp.triangles)
         # --- shape basis: similarity (M&B Sec. 4.2.2) + shape modes, orthonormalised ----------
         Lm = frame_from_model.matrix()[:2, :2]

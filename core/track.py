@@ -59,6 +59,7 @@ import numpy as np
 from scipy.special import gammaincinv
 
 from .align import Similarity
+from .blas import single_threaded_blas
 from .fit import AAMFitter, FitResult
 from .model import FaceModel
 from .progress import CancelFn, ProgressFn, Reporter
@@ -314,6 +315,12 @@ class Tracker:
         fallback : re-initialisation shape when there is no annotated frame (default the mean
             shape at the mean pose of the model's training frames).
         """
+        with single_threaded_blas():        # once for the whole run (each fit would, too)
+            return self._track(frames, start, stop, annotations, progress, cancel, initial,
+                               fallback)
+
+    def _track(self, frames, start, stop, annotations, progress, cancel, initial, fallback
+               ) -> TrackResult:
         rep, s = Reporter(progress, cancel), self.settings
         ann_all = {int(k): np.asarray(v, float) for k, v in (annotations or {}).items()}
         ann = {k: v for k, v in ann_all.items() if np.isfinite(v).all()}

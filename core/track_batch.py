@@ -474,7 +474,9 @@ def _execute(tasks, args, workers: int, scheduler: str | None, rep: Reporter, to
     else:
         import multiprocessing
         from concurrent.futures import as_completed
-        pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+        from .blas import pin_process          # one BLAS thread per worker process
+        pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=pin_process)
         futs = {pool.submit(run_chunk, *args, *t): t for t in tasks}
         stop = lambda: [f.cancel() for f in futs]          # noqa: E731
     try:
