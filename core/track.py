@@ -18,13 +18,21 @@ Per frame (:meth:`Tracker.track`)
   HIGH_ERROR; ``mahalanobis`` = ``sum_i p_i^2 / lambda_i`` over the fitted shape modes above
   ``Thresholds.mahalanobis``: OUTLIER; ``jump`` = mean landmark displacement from the previous
   frame above ``Thresholds.jump``: JUMP (only checked when the previous frame was accepted).
-* **On failure** the frame is refitted from the nearest annotated frame's landmarks, then
-  from ``fallback``; the first refit passing every check is kept (REINIT). If none passes,
-  the least bad (smallest largest value / threshold ratio) is kept, flagged REINIT | FAILED;
-  the next frame then starts from the last accepted landmarks, without flow.
+* **On failure, first a retry** from the same start with the accurate algorithm
+  (``TrackSettings.retry_algorithm``, default simultaneous inverse compositional): project-out
+  fitting is fast but assumes the appearance variation is captured well enough to be projected
+  out, which fails first on a model of a few frames (on the carphone clip with five annotated
+  frames, project-out alone loses the tilted, open-mouthed head in 27 of 120 frames, the retry
+  in none). A retry that passes every check is kept, flagged RETRIED only (not for review).
+* **Then re-initialisation**: the frame is refitted (with the retry algorithm, if any) from the
+  nearest annotated frame's landmarks, then from ``fallback``; the first refit passing every
+  check is kept (REINIT). If none passes, the least bad (smallest largest value / threshold
+  ratio) is kept, flagged REINIT | FAILED; the next frame then starts from the last accepted
+  landmarks, without flow.
 
 Flags (uint8 bits): HIGH_ERROR 1, OUTLIER 2, JUMP 4 (found on the frame's first fit, and on the
-kept one if it failed), REINIT 8, FAILED 16 (the kept result still fails a check). User frames
+kept one if it failed; not kept when the retry passed), REINIT 8, FAILED 16 (the kept result
+still fails a check), RETRIED 32 (the accurate algorithm was needed). User frames
 are marked in the separate ``annotated`` array (they can carry HIGH_ERROR / OUTLIER, for review,
 never REINIT / FAILED).
 
@@ -64,15 +72,15 @@ from .fit import AAMFitter, FitResult
 from .model import FaceModel
 from .progress import CancelFn, ProgressFn, Reporter
 
-__all__ = ["HIGH_ERROR", "OUTLIER", "JUMP", "REINIT", "FAILED", "FLAG_NAMES",
+__all__ = ["HIGH_ERROR", "OUTLIER", "JUMP", "REINIT", "FAILED", "RETRIED", "FLAG_NAMES",
            "CHECKS", "TrackSettings", "Thresholds", "TrackResult", "Tracker", "mahalanobis",
            "chi2_quantile", "suggest_frames", "mean_pose_start",
            "learn_thresholds", "track_media", "TrackSummary", "load_track", "track_range",
            "run_batch"]
 
-HIGH_ERROR, OUTLIER, JUMP, REINIT, FAILED = 1, 2, 4, 8, 16
+HIGH_ERROR, OUTLIER, JUMP, REINIT, FAILED, RETRIED = 1, 2, 4, 8, 16, 32
 FLAG_NAMES = {HIGH_ERROR: "high_error", OUTLIER: "outlier", JUMP: "jump", REINIT: "reinit",
-              FAILED: "failed"}
+              FAILED: "failed", RETRIED: "retried"}
 CHECKS = HIGH_ERROR | OUTLIER | JUMP
 
 
@@ -83,7 +91,8 @@ class TrackSettings:
     (``flow_window`` px, ``flow_levels`` pyramid levels) before fitting. ``reinit``:
     re-initialise failed frames. Thresholds: None = learned (module docstring).
     ``chunk_frames``: batch / resume unit (:mod:`core.track_batch`). ``perturbations``,
-    ``seed``: threshold learning."""
+    ``seed``: threshold learning. ``retry_algorithm``: refit a failed frame with this
+    algorithm before re-initialising (None or the same as ``algorithm``: no retry)."""
 
     algorithm: str = "project-out"
     n_levels: int = 2
@@ -93,6 +102,7 @@ class TrackSettings:
     flow_window: int = 21
     flow_levels: int = 3
     reinit: bool = True
+    retry_algorithm: str | None = "simultaneous"
     error_threshold: float | None = None
     mahalanobis_threshold: float | None = None
     mahalanobis_quantile: float = 0.999
@@ -117,8 +127,8 @@ class TrackSettings:
     def to_dict(self) -> dict:
         return asdict(self)
 
-    def fitter(self, model: FaceModel) -> AAMFitter:
-        return AAMFitter(model, algorithm=self.algorithm, n_levels=self.n_levels,
+    def fitter(self, model: FaceModel, algorithm: str | None = None) -> AAMFitter:
+        return AAMFitter(model, algorithm=algorithm or self.algorithm, n_levels=self.n_levels,
                          max_iters=self.max_iters, eps=self.eps)
 
 
@@ -254,7 +264,8 @@ class Tracker:
     """
 
     def __init__(self, model: FaceModel, settings: TrackSettings | Mapping | None = None,
-                 thresholds: Thresholds | None = None, *, fitter: AAMFitter | None = None):
+                 thresholds: Thresholds | None = None, *, fitter: AAMFitter | None = None,
+                 retry_fitter: AAMFitter | None = None):
         self.model, self.settings = model, TrackSettings.coerce(settings)
         self.fitter = fitter or self.settings.fitter(model)
         if thresholds is None:
@@ -263,6 +274,16 @@ class Tracker:
                                     if k else None).overridden(self.settings)
         self.thresholds = thresholds
         self._k = self.fitter.n_shape
+        self._retry: AAMFitter | None = retry_fitter
+        r = self.settings.retry_algorithm
+        self._retry_wanted = bool(r) and r != self.fitter.algorithm
+
+    @property
+    def retry_fitter(self) -> AAMFitter | None:
+        """The accurate fitter of failed frames (built on first use), or None."""
+        if self._retry is None and self._retry_wanted:
+            self._retry = self.settings.fitter(self.model, self.settings.retry_algorithm)
+        return self._retry if self._retry_wanted else None
 
     def _assess(self, r: FitResult, prev: np.ndarray | None, check_jump: bool) -> _Fit:
         S = r.landmarks
@@ -273,6 +294,13 @@ class Tracker:
             else float("nan")
         bits = self.thresholds.check(err, d2, jump if check_jump else float("nan"))
         return _Fit(S, r.p, r.q, err, d2, jump, bits, bool(r.converged))
+
+    def _severity(self, f: _Fit, check_jump: bool) -> float:
+        return self.thresholds.severity(f.error, f.d2, f.jump if check_jump else np.nan)
+
+    def _worse(self, a: _Fit, b: _Fit, check_jump: bool) -> bool:
+        """Is fit ``a`` worse than ``b`` (larger largest value / threshold ratio)?"""
+        return self._severity(a, check_jump) > self._severity(b, check_jump)
 
     def _flow(self, g0: np.ndarray, g1: np.ndarray, pts: np.ndarray) -> np.ndarray:
         s = self.settings
@@ -366,18 +394,24 @@ class Tracker:
                 begin = last_good if last_good is not None else fallback
             f = self._assess(self.fitter.fit(img, begin, fixed=fixed), prev, prev_ok)
             found = f.bits
+            again = self.retry_fitter if found else None
+            if again is not None:
+                c = self._assess(again.fit(img, begin, fixed=fixed), prev, prev_ok)
+                if not c.bits:
+                    c.bits, found = RETRIED, 0
+                f = c if not c.bits or self._worse(f, c, prev_ok) else f
             if found and s.reinit:
                 tried = [f]
+                refit = again or self.fitter
                 for st in (nearest(i), fallback):
                     if st is None:
                         continue
-                    c = self._assess(self.fitter.fit(img, st, fixed=fixed), prev, prev_ok)
+                    c = self._assess(refit.fit(img, st, fixed=fixed), prev, prev_ok)
                     tried.append(c)
                     if not c.bits:
                         break
                 f = tried[-1] if not tried[-1].bits else min(
-                    tried, key=lambda c: self.thresholds.severity(c.error, c.d2, c.jump
-                                                                   if prev_ok else np.nan))
+                    tried, key=lambda c: self._severity(c, prev_ok))
                 f.bits = found | REINIT | (f.bits | FAILED if f.bits else 0)
             elif found:
                 f.bits |= FAILED

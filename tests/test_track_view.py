@@ -61,3 +61,52 @@ def test_review_drag_refit_undo(qtbot, tracked):
         qtbot.keyClick(win, QtCore.Qt.Key.Key_Z, QtCore.Qt.KeyboardModifier.ControlModifier)
     assert s.project.get_landmarks(s.media.id, frame, kind="user") is None
     win.close()
+
+
+def test_accept_a_fit_then_retrain_and_retrack(qtbot, tracked):
+    from workbench.app import MainWindow
+
+    win = MainWindow()
+    qtbot.addWidget(win)
+    win.resize(1000, 800)
+    win.show()
+    assert win.open_project(tracked)
+    view = win.views["Track"]
+    win.tabs.setCurrentWidget(view)
+    s = win.session
+    s.set_media(s.project.get_media("s001"))
+    user = set(s.project.annotated_frames(s.media.id).tolist())
+    frame = next(i for i in range(20, s.media.n_frames) if i not in user)
+    s.set_frame(frame)
+    qtbot.waitUntil(lambda: view.image is not None and view._shown == frame, timeout=5000)
+    pred = s.project.get_landmarks(s.media.id, frame, kind="predicted").points
+    n_before = view.n_promoted()
+    # A: the fit, unchanged, becomes a training frame; undo and redo
+    qtbot.keyClick(win, QtCore.Qt.Key.Key_A)
+    row = s.project.get_landmarks(s.media.id, frame, kind="user")
+    assert row is not None and row.provenance == "corrected"
+    np.testing.assert_array_equal(row.points, pred)
+    assert view.n_promoted() == n_before + 1
+    qtbot.keyClick(win, QtCore.Qt.Key.Key_Z, QtCore.Qt.KeyboardModifier.ControlModifier)
+    assert s.project.get_landmarks(s.media.id, frame, kind="user") is None
+    qtbot.keyClick(win, QtCore.Qt.Key.Key_Z, QtCore.Qt.KeyboardModifier.ControlModifier
+                   | QtCore.Qt.KeyboardModifier.ShiftModifier)
+    assert s.project.get_landmarks(s.media.id, frame, kind="user") is not None
+    # retrain and re-track: a new model trained with the accepted frame tracks the media again
+    models_before = {m.id for m in s.project.models()}
+    button = next(b for b in view.findChildren(QtWidgets.QPushButton)
+                  if b.text() == "Retrain && re-track")
+    qtbot.mouseClick(button, QtCore.Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: len(s.project.models()) > len(models_before), timeout=60000)
+    new = next(m for m in s.project.models() if m.id not in models_before)
+    assert s.model_row is not None and s.model_row.id == new.id
+    assert f"s001:{frame}" in s.model.metadata["frames"]
+    qtbot.waitUntil(lambda: any(t.model_id == new.id for t in s.project.tracks(s.media)),
+                    timeout=60000)
+    qtbot.waitUntil(lambda: not view.jobs.busy(), timeout=60000)
+    a = view.arrays
+    k = int(np.flatnonzero(a["frames"] == frame)[0])
+    assert a["annotated"][k]                        # the promoted frame is used as given
+    np.testing.assert_allclose(a["landmarks"][k], pred, atol=1e-4)  # tracks store float32
+    assert f"{n_before + 1} corrected or accepted frames" in view.summary.text()
+    win.close()

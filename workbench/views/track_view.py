@@ -3,9 +3,15 @@
 The view is the annotation view (same editing, same undoable commands) plus the track: the
 predicted shape over each frame (grey until corrected), a per-frame fit-error strip above the
 seek bar with flagged frames marked, keys to step between flagged frames, and buttons to track
-the media, refit the current frame from the user's corrections (dragged points are fixed and
-the fit keeps them), re-track forward from here, and retrain the model with the corrected
-frames (which are user landmark sets with provenance 'corrected', so training includes them).
+the media with the current model, refit the current frame from the user's corrections (dragged
+points are fixed and the fit keeps them), re-track forward from here, accept a good fit as it
+is, and retrain then re-track.
+
+Promotion to the training set: a corrected or accepted frame becomes a user landmark set with
+provenance 'corrected' (one undoable command, stored at once), and training reads every user
+set of the talker, so "Retrain && re-track" trains a new model on the annotated frames plus the
+promoted ones (in the Model view's training panel, with its progress bar and cancel button),
+makes it current and tracks the media again with it.
 """
 from __future__ import annotations
 
@@ -38,7 +44,10 @@ class TrackView(AnnotateView):
                 ("Track media", self.track_media, "Track every frame of this media (T)"),
                 ("Re-track from here", self.retrack_forward, "Track from this frame to the end"),
                 ("Refit frame", self.refit, "Fit this frame again keeping your corrections (F)"),
-                ("Retrain model", self.retrain, "Train a new model with the corrected frames"),
+                ("Accept fit", self.accept_fit,
+                 "Promote this frame's fit, as it is, to a training frame (A)"),
+                ("Retrain && re-track", self.retrain,
+                 "Train a new model with the corrected and accepted frames, then track again"),
                 ("Previous flagged", lambda: self.jump_flagged(-1), "Shift+N"),
                 ("Next flagged", lambda: self.jump_flagged(+1), "N")):
             b = QtWidgets.QPushButton(text)
@@ -57,6 +66,8 @@ class TrackView(AnnotateView):
         sc.add(self, self.VIEW, "N", "Next flagged frame", lambda: self.jump_flagged(+1))
         sc.add(self, self.VIEW, "Shift+N", "Previous flagged frame", lambda: self.jump_flagged(-1))
         sc.add(self, self.VIEW, "T", "Track the current media", self.track_media)
+        sc.add(self, self.VIEW, "A", "Accept the fit of this frame as a training frame",
+               self.accept_fit)
 
     # --- track data ---------------------------------------------------------------------
     def _on_media(self, media) -> None:
@@ -84,7 +95,8 @@ class TrackView(AnnotateView):
         self.flagged = np.sort(frames[(flags & CHECKS_AND_FAILED) != 0])
         self.summary.setText(
             f"Track of {len(frames)} frames: mean fit error {np.nanmean(self.arrays['error']):.1f} "
-            f"grey levels, {len(self.flagged)} frames flagged for review (N / Shift+N).")
+            f"grey levels, {len(self.flagged)} frames flagged for review (N / Shift+N); "
+            f"{self.n_promoted()} corrected or accepted frames for training.")
         self._refresh_marks()
 
     def _refresh_marks(self) -> None:
@@ -124,7 +136,9 @@ class TrackView(AnnotateView):
         from core.track import track_media
 
         directory, name = p.directory, m.name
-        job = Job(lambda progress, cancel: track_media(directory, name, start=start,
+        row = self.session.model_row          # the current model (None: the latest stored)
+        model = row.id if row is not None else None
+        job = Job(lambda progress, cancel: track_media(directory, name, model=model, start=start,
                                                       progress=progress, cancel=cancel))
         job.succeeded.connect(lambda _s: self._after_tracking())
         job.failed.connect(self._error)
@@ -166,15 +180,58 @@ class TrackView(AnnotateView):
 
     fit_model = refit
 
+    def n_promoted(self) -> int:
+        """Corrected or accepted frames (user sets with provenance 'corrected') of this media."""
+        m, p = self.session.media, self.session.project
+        if m is None or p is None:
+            return 0
+        return sum(r.provenance == "corrected" for r in p.iter_landmarks(m.id, kind="user"))
+
+    def accept_fit(self) -> None:
+        """Promote the shown prediction of this frame, unchanged, to a training frame."""
+        if self.state is not None:
+            self.session.status.emit("This frame is already a training frame")
+            return
+        if self.predicted is None or not np.isfinite(self.predicted.points).all():
+            self.session.status.emit("No fit to accept on this frame: track the media first")
+            return
+        self.commit(self._editable_state(), "Accept fit")
+        self.session.status.emit(f"Frame {self.session.frame} accepted as a training frame")
+
     def retrain(self) -> None:
-        """Train a new model on every user frame, corrected ones included (Model view)."""
-        window = self.window()
-        model_view = getattr(window, "views", {}).get("Model")
-        if model_view is None or not hasattr(model_view, "start_training"):
+        """Train a new model on every user frame, promoted ones included, then re-track."""
+        model_view = getattr(self.window(), "views", {}).get("Model")
+        panel = getattr(model_view, "train_panel", None)
+        if panel is None:
             self._error("The Model view is not available to train")
             return
-        window.tabs.setCurrentWidget(model_view)
-        model_view.start_training()
+        if self.jobs.busy():
+            self.session.status.emit("Wait for the tracking to finish, or cancel it")
+            return
+        if getattr(self, "_hooked", None) is not panel:
+            panel.finished_model.connect(self._retrained)
+            panel.progressed.connect(self._retrain_progress)
+            panel.failed.connect(self._retrain_over)
+            panel.cancelled.connect(self._retrain_over)
+            self._hooked = panel
+        m = self.session.media
+        self._retrain_media = None if m is None else m.id
+        if not model_view.start_training():
+            self._retrain_media = None
+
+    def _retrained(self, _model) -> None:
+        media, self._retrain_media = getattr(self, "_retrain_media", None), None
+        m = self.session.media
+        if media is not None and m is not None and m.id == media:
+            self.track_media()
+
+    def _retrain_progress(self, fraction: float, message: str) -> None:
+        if getattr(self, "_retrain_media", None) is not None:
+            self.summary.setText(f"Retraining ({100 * fraction:.0f}%): {message}")
+
+    def _retrain_over(self, *_args) -> None:
+        self._retrain_media = None
+        self._load_track()
 
     def shutdown(self, timeout_ms: int = 10000) -> None:
         self.jobs.shutdown(timeout_ms)
@@ -183,5 +240,5 @@ class TrackView(AnnotateView):
 def _reasons(flags: int) -> list[str]:
     names = [(track.HIGH_ERROR, "high fit error"), (track.OUTLIER, "implausible shape"),
              (track.JUMP, "sudden jump"), (track.REINIT, "re-initialised"),
-             (track.FAILED, "failed")]
+             (track.FAILED, "failed"), (track.RETRIED, "refitted by the accurate algorithm")]
     return [text for bit, text in names if flags & bit]

@@ -1,0 +1,83 @@
+"""The review loop on real video: the carphone clip, a model from its five hand-annotated frames.
+
+* The tracker follows the tilted, open-mouthed head (frames 85-118) because failed project-out
+  fits are retried with the simultaneous algorithm; without the retry most of them fail.
+* One reviewer's correction (frame 110, ``sample_data/carphone/review``) promoted to training,
+  a retrained model and a re-track bring the lips of frame 113 (held out, placed by hand) closer.
+"""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from core.cli import main as cli_main
+from core.formats import read_landmarks
+from core.sample import build_sample
+from core.store import Project
+from core.track import (CHECKS, FAILED, RETRIED, TrackSettings, learn_thresholds, load_track,
+                        track_media)
+
+REVIEW = Path(__file__).resolve().parents[1] / "sample_data" / "carphone" / "review"
+LIPS = slice(48, 68)
+
+
+@pytest.fixture(scope="module")
+def carphone(tmp_path_factory):
+    """A project of the one-sentence sample with the carphone clip, a five-frame model of it,
+    and the clip tracked with that model."""
+    root = tmp_path_factory.mktemp("review") / "project"
+    build_sample(root, seed=0, limit=1, n_annotated=3, workers=1)
+    assert cli_main(["train", str(root), "--talker", "carphone", "--name", "five", "-q"]) == 0
+    track_media(root, "carphone", model="five")
+    return root
+
+
+def _lip_error(landmarks, truth) -> float:
+    return float(np.linalg.norm(landmarks[LIPS] - truth[LIPS], axis=1).mean())
+
+
+def test_the_retry_follows_the_tilted_head_that_project_out_loses(carphone):
+    with Project.open(carphone) as p:
+        a = load_track(p, "carphone", model="five")
+        tilted = (a["frames"] >= 85) & (a["frames"] < 119)
+        assert not (a["flags"][tilted] & FAILED).any()
+        assert (a["flags"][tilted] & RETRIED).any()            # the retry was needed ...
+        assert ((a["flags"] & (CHECKS | FAILED)) != 0).sum() <= 3
+        # ... because project-out alone fails on most of these frames
+        row = p.models()[-1]
+        model = p.load_model(row)
+        plain = TrackSettings(retry_algorithm=None)
+        thr = learn_thresholds(model, p, settings=plain)
+    d = carphone.parent / "plain"
+    shutil.copytree(carphone, d)
+    s = track_media(d, "carphone", model="five", settings=plain, thresholds=thr)
+    assert s.flagged["failed"] >= 15
+
+
+def test_one_promoted_correction_improves_the_frames_near_it(carphone):
+    truth = read_landmarks(REVIEW / "frame_0113_lips.ljson")
+    assert np.isfinite(truth[LIPS]).all() and np.isnan(truth[:48]).all()
+    with Project.open(carphone) as p:
+        before = load_track(p, "carphone", model="five")
+        err_before = _lip_error(before["landmarks"][before["frames"] == 113][0], truth)
+        # the reviewer's correction of frame 110, stored as user landmarks (promoted)
+        p.set_landmarks("carphone", 110, read_landmarks(REVIEW / "frame_0110.pts"),
+                        provenance="corrected")
+    assert cli_main(["train", str(carphone), "--talker", "carphone", "--name", "six", "-q"]) == 0
+    with Project.open(carphone) as p:
+        model = p.load_model(p.models()[-1])
+        assert model.metadata["n_frames"] == 6 and "carphone:110" in model.metadata["frames"]
+    track_media(carphone, "carphone", model="six")
+    with Project.open(carphone) as p:
+        after = load_track(p, "carphone", model="six")
+        err_after = _lip_error(after["landmarks"][after["frames"] == 113][0], truth)
+        # the correction itself is kept as it was given
+        k = int(np.flatnonzero(after["frames"] == 110)[0])
+        assert after["annotated"][k]
+        np.testing.assert_allclose(after["landmarks"][k],
+                                   read_landmarks(REVIEW / "frame_0110.pts"), atol=1e-6)
+    assert err_before > 2.0                      # ~2.5 px: the five frames have no open mouth
+    assert err_after < 0.65 * err_before         # ~1.3 px
