@@ -257,7 +257,8 @@ def _excepthook(exc_type, exc, tb) -> None:
         QtWidgets.QMessageBox.critical(None, "Workbench", f"{exc_type.__name__}: {exc}")
 
 
-def run_gui(project: str | None, screenshot_dir: str | None = None, frame: int | None = None) -> int:
+def run_gui(project: str | None, screenshot_dir: str | None = None, frame: int | None = None,
+            media: str | None = None) -> int:
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
     app.setOrganizationName(ORG)
     app.setApplicationName(APP)
@@ -270,6 +271,13 @@ def run_gui(project: str | None, screenshot_dir: str | None = None, frame: int |
     if folder is not None and not win.open_project(folder):
         print(f"workbench gui: error: cannot open {folder}", file=sys.stderr)
         return 2
+    if media is not None:
+        try:
+            win.session.set_media(win.session.project.get_media(media))
+        except Exception as exc:             # unknown name: say so, do not open half-way
+            print(f"workbench gui: error: {folder}: no media {media!r} ({exc})", file=sys.stderr)
+            win.close()
+            return 2
     if frame is not None:
         win.session.set_frame(frame)
     win.show()

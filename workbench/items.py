@@ -40,7 +40,7 @@ class LandmarkOverlay(pg.GraphicsObject):
         self._selected = np.zeros(0, bool)
         self._edges = np.zeros((0, 2), int)
         self._names: tuple[str, ...] = ()
-        self._editable = True
+        self._editable, self._muted = True, False
         self._drag_from = None
         self._band = None
         self.lines = pg.PlotCurveItem(pen=pg.mkPen((80, 220, 255), width=1.5), connect="pairs",
@@ -55,8 +55,10 @@ class LandmarkOverlay(pg.GraphicsObject):
     # --- display ------------------------------------------------------------------------
     def set_data(self, points: np.ndarray, flags: np.ndarray | None = None,
                  selected: np.ndarray | None = None, edges: np.ndarray | None = None,
-                 names: tuple[str, ...] | None = None, editable: bool = True) -> None:
-        """Show ``points`` (n, 2) image pixels (NaN = not placed yet)."""
+                 names: tuple[str, ...] | None = None, editable: bool = True,
+                 muted: bool = False) -> None:
+        """Show ``points`` (n, 2) image pixels (NaN = not placed yet); ``muted`` draws them
+        in grey (a prediction, still draggable: editing it makes a correction)."""
         self._points = np.asarray(points, dtype=float).reshape(-1, 2)
         n = len(self._points)
         self._flags = np.zeros(n, np.uint8) if flags is None else np.asarray(flags, np.uint8)
@@ -65,7 +67,8 @@ class LandmarkOverlay(pg.GraphicsObject):
             self._edges = np.asarray(edges, int).reshape(-1, 2)
         if names is not None:
             self._names = tuple(names)
-        self._editable = editable
+        self._editable, self._muted = editable, muted
+        self.lines.setPen(pg.mkPen((175, 175, 175) if muted else (80, 220, 255), width=1.5))
         self._redraw()
 
     def _redraw(self) -> None:
@@ -86,8 +89,8 @@ class LandmarkOverlay(pg.GraphicsObject):
         brushes, pens, symbols = [], [], []
         for i in idx:
             f = self._flags[i]
-            if not self._editable:
-                colour = (170, 170, 170)
+            if not self._editable or (self._muted and not self._selected[i]):
+                colour = (170, 170, 170) if not self._editable else (215, 215, 215)
             elif self._selected[i]:
                 colour = (255, 60, 60)
             elif f & FIXED:

@@ -12,7 +12,8 @@ from core.cli import build_parser, run
 def _cmd_gui(args) -> int:
     from .app import run_gui
 
-    return run_gui(args.project, screenshot_dir=args.screenshot, frame=args.frame)
+    return run_gui(args.project, screenshot_dir=args.screenshot, frame=args.frame,
+                   media=args.media)
 
 
 def make_parser():
@@ -20,6 +21,7 @@ def make_parser():
     g = parser.subcommands.add_parser("gui", help="open the workbench window")
     g.add_argument("project", nargs="?",
                    help="a project folder (or a sample folder, imported on first open)")
+    g.add_argument("--media", metavar="NAME", help="start on this media (default the first)")
     g.add_argument("--frame", type=int, help="start at this frame (0-based)")
     g.add_argument("--screenshot", metavar="DIR",
                    help="render each view offscreen to DIR/<view>.png and exit")

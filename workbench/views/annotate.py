@@ -215,7 +215,8 @@ class AnnotateView(QtWidgets.QWidget):
             self.overlay.set_data(np.full((0, 2), np.nan), edges=edges, names=names)
         else:
             self.overlay.set_data(shown.points, shown.flags, self.selected & (self.state is not None),
-                                  edges=edges, names=names, editable=True)
+                                  edges=edges, names=names, editable=True,
+                                  muted=self.state is None)
         self._update_hint()
 
     def _update_hint(self) -> None:

@@ -114,8 +114,9 @@ class TrackView(AnnotateView):
         if len(hit):
             k = int(hit[0])
             reasons = _reasons(int(self.arrays["flags"][k]))
+            accept = "; A accepts the fit as a training frame" if self.state is None else ""
             self.hint.setText(self.hint.text() + f"  |  fit error {float(self.arrays['error'][k]):.1f}"
-                              + (f", flagged: {', '.join(reasons)}" if reasons else ""))
+                              + (f", flagged: {', '.join(reasons)}" if reasons else "") + accept)
 
     def jump_flagged(self, direction: int) -> None:
         f = self.session.frame
