@@ -23,7 +23,8 @@ def tracked(tmp_path_factory):
     return d
 
 
-def test_review_drag_refit_undo(qtbot, tracked):
+@pytest.fixture
+def window(qtbot, tracked):
     from workbench.app import MainWindow
 
     win = MainWindow()
@@ -32,13 +33,23 @@ def test_review_drag_refit_undo(qtbot, tracked):
     win.show()
     assert win.open_project(tracked)
     win.tabs.setCurrentWidget(win.views["Track"])
-    view = win.views["Track"]
-    s = win.session
-    s.set_media(s.project.get_media("s001"))
+    win.session.set_media(win.session.project.get_media("s001"))
+    yield win
+    win.close()
+
+
+def _show_unannotated_frame(qtbot, win, first: int) -> int:
+    s, view = win.session, win.views["Track"]
     user = set(s.project.annotated_frames(s.media.id).tolist())
-    frame = next(i for i in range(5, s.media.n_frames) if i not in user)
+    frame = next(i for i in range(first, s.media.n_frames) if i not in user)
     s.set_frame(frame)
     qtbot.waitUntil(lambda: view.image is not None and view._shown == frame, timeout=5000)
+    return frame
+
+
+def test_review_drag_refit_undo(qtbot, window):
+    win, view, s = window, window.views["Track"], window.session
+    frame = _show_unannotated_frame(qtbot, win, 5)
     view.fit_view()
     QtWidgets.QApplication.processEvents()
     assert view.arrays is not None and view.seekbar.metric_values is not None
@@ -60,25 +71,11 @@ def test_review_drag_refit_undo(qtbot, tracked):
     for _ in range(2):
         qtbot.keyClick(win, QtCore.Qt.Key.Key_Z, QtCore.Qt.KeyboardModifier.ControlModifier)
     assert s.project.get_landmarks(s.media.id, frame, kind="user") is None
-    win.close()
 
 
-def test_accept_a_fit_then_retrain_and_retrack(qtbot, tracked):
-    from workbench.app import MainWindow
-
-    win = MainWindow()
-    qtbot.addWidget(win)
-    win.resize(1000, 800)
-    win.show()
-    assert win.open_project(tracked)
-    view = win.views["Track"]
-    win.tabs.setCurrentWidget(view)
-    s = win.session
-    s.set_media(s.project.get_media("s001"))
-    user = set(s.project.annotated_frames(s.media.id).tolist())
-    frame = next(i for i in range(20, s.media.n_frames) if i not in user)
-    s.set_frame(frame)
-    qtbot.waitUntil(lambda: view.image is not None and view._shown == frame, timeout=5000)
+def test_accept_a_fit_then_retrain_and_retrack(qtbot, window):
+    win, view, s = window, window.views["Track"], window.session
+    frame = _show_unannotated_frame(qtbot, win, 20)
     pred = s.project.get_landmarks(s.media.id, frame, kind="predicted").points
     n_before = view.n_promoted()
     # A: the fit, unchanged, becomes a training frame; undo and redo
@@ -109,4 +106,3 @@ def test_accept_a_fit_then_retrain_and_retrack(qtbot, tracked):
     assert a["annotated"][k]                        # the promoted frame is used as given
     np.testing.assert_allclose(a["landmarks"][k], pred, atol=1e-4)  # tracks store float32
     assert f"{n_before + 1} corrected or accepted frames" in view.summary.text()
-    win.close()
