@@ -13,7 +13,15 @@ from PySide6 import QtCore, QtWidgets
 
 from core.progress import Cancelled
 
-__all__ = ["Job", "JobBar"]
+__all__ = ["Job", "JobBar", "error_text"]
+
+
+def error_text(exc: BaseException) -> str:
+    """A one-line message for the user (no traceback): the message of the errors that carry
+    one for people (ValueError, OSError, RuntimeError and their kin), else the type too."""
+    if isinstance(exc, (ValueError, OSError, RuntimeError)) and str(exc):
+        return str(exc)
+    return f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
 
 
 class Job(QtCore.QThread):
@@ -36,7 +44,7 @@ class Job(QtCore.QThread):
         except Cancelled:
             self.cancelled.emit()
         except Exception as exc:  # reported to the user as one line
-            self.failed.emit(f"{type(exc).__name__}: {exc}" if not str(exc) else str(exc))
+            self.failed.emit(error_text(exc))
         else:
             if self._cancel.is_set():
                 self.cancelled.emit()

@@ -9,17 +9,16 @@ from __future__ import annotations
 
 import bisect
 import math
-import threading
 from pathlib import Path
 
 import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore, QtGui, QtWidgets
 
-from core.progress import Cancelled, Reporter
-from workbench.views.train_worker import error_text
+from core.progress import Reporter
+from workbench.jobs import Job
 
-__all__ = ["BuildThread", "CellImage", "TierItem", "HeatmapPanel", "PairPlot", "RankTable",
+__all__ = ["build_job", "CellImage", "TierItem", "HeatmapPanel", "PairPlot", "RankTable",
            "PhonemePanel", "SentencePanel", "PHONE_ROLE", "SORT_ROLE", "rgb_pixmap"]
 
 LEFT = QtCore.Qt.MouseButton.LeftButton
@@ -39,46 +38,23 @@ def rgb_pixmap(image: np.ndarray, height: int) -> QtGui.QPixmap:
 
 
 # ------------------------------------------------------------------------------ background
-class BuildThread(QtCore.QThread):
-    """``build_codebook(directory)`` then ``save(directory / out_name)`` (atomic) off the GUI.
+def build_job(directory, out_name: str = "codebook.npz", build=None, parent=None) -> Job:
+    """A :class:`~workbench.jobs.Job` (not started): ``build(directory)`` (default
+    ``core.codebook.build_codebook``) then ``save(directory / out_name)`` (atomic); it
+    succeeds with ``(codebook, path)``."""
+    directory = Path(directory)
+    out = directory / out_name
 
-    Signals: ``progress(float, str)``, then exactly one of ``succeeded(object codebook, str
-    path)``, ``failed(str)``, ``cancelled()``.
-    """
-
-    progress = QtCore.Signal(float, str)
-    succeeded = QtCore.Signal(object, str)
-    failed = QtCore.Signal(str)
-    cancelled = QtCore.Signal()
-
-    def __init__(self, directory, out_name: str = "codebook.npz", build=None, parent=None):
-        super().__init__(parent)
-        self.directory = Path(directory)
-        self.out = self.directory / out_name
-        self._build = build
-        self._cancel = threading.Event()
-
-    def cancel(self) -> None:
-        self._cancel.set()
-
-    def is_cancelled(self) -> bool:
-        return self._cancel.is_set()
-
-    def run(self) -> None:  # in the worker thread
+    def work(progress, cancel):
         from core.codebook import build_codebook
 
-        build = self._build or build_codebook
-        rep = Reporter(lambda f, m: self.progress.emit(float(f), m), self.is_cancelled)
-        try:
-            cb = build(self.directory, progress=rep.sub(0.0, 0.97).step, cancel=self.is_cancelled)
-            rep.step(0.97, f"saving {self.out.name}")
-            cb.save(self.out)
-        except Cancelled:
-            self.cancelled.emit()
-        except Exception as exc:  # every error becomes a message, never a traceback
-            self.failed.emit(error_text(exc))
-        else:
-            self.succeeded.emit(cb, str(self.out))
+        rep = Reporter(progress, cancel)
+        cb = (build or build_codebook)(directory, progress=rep.sub(0.0, 0.97).step, cancel=cancel)
+        rep.step(0.97, f"saving {out.name}")
+        cb.save(out)
+        return cb, str(out)
+
+    return Job(work, parent)
 
 
 # ------------------------------------------------------------------------------ heatmap

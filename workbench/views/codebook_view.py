@@ -26,9 +26,9 @@ import numpy as np
 from PySide6 import QtCore, QtWidgets
 
 from core.phones import IPA, SILENCE, VISEMES, viseme_of
-from workbench.views.codebook_panels import (BuildThread, HeatmapPanel, PairPlot,
+from workbench.views.codebook_panels import (HeatmapPanel, build_job, PairPlot,
                                              PhonemePanel, RankTable, SentencePanel)
-from workbench.views.train_worker import error_text
+from workbench.jobs import Job, error_text
 
 __all__ = ["CodebookView", "CODEBOOK_FILE", "NO_PROJECT_TEXT", "no_codebook_text",
            "viseme_order", "MAX_THUMBNAILS"]
@@ -117,7 +117,7 @@ class CodebookView(QtWidgets.QWidget):
         self.obs_rows = np.zeros(0, int)      # observations of self.phoneme, in list order
         self.sentence: str | None = None
         self.phone_index = -1
-        self.thread: BuildThread | None = None
+        self.thread: Job | None = None
         self._build_dir: Path | None = None
         self._t0 = 0.0
         self._build_ui()
@@ -495,9 +495,9 @@ class CodebookView(QtWidgets.QWidget):
             self._say("Open a project first: the codebook is built from its sample folder")
             return False
         self._build_dir = Path(project.directory)
-        self.thread = BuildThread(self._build_dir, CODEBOOK_FILE, self._build_fn, self)
+        self.thread = build_job(self._build_dir, CODEBOOK_FILE, self._build_fn, self)
         self.thread.progress.connect(self._on_progress)
-        self.thread.succeeded.connect(self._on_built)
+        self.thread.succeeded.connect(lambda result: self._on_built(*result))
         self.thread.failed.connect(self._on_failed)
         self.thread.cancelled.connect(self._on_cancelled)
         self.thread.finished.connect(self._thread_done)

@@ -1,12 +1,13 @@
 """Training a FaceModel off the GUI thread, and the Model view's file output.
 
-:class:`TrainThread` gathers the training data (a project's user landmark sets, i.e. manual
-and corrected ones, with their frames; or any ``training_data() -> (images, shapes, names)``
+:func:`train` gathers the training data (a project's user landmark sets, i.e. manual and
+corrected ones, with their frames; or any ``training_data() -> (images, shapes, names)``
 callable), converts the shapes to the chosen scheme and runs :meth:`FaceModel.train`, reporting
-progress and honouring cancellation through ``core.progress``. It never touches the GUI: it
-emits ``progress``, then exactly one of ``succeeded``, ``failed`` or ``cancelled``.
+progress and honouring cancellation through ``core.progress``; :func:`train_job` runs it as a
+:class:`workbench.jobs.Job` (``progress``, then exactly one of ``succeeded((model, note))``,
+``failed`` or ``cancelled``), never touching the GUI.
 
-A project store connection belongs to the thread that opened it (sqlite3), so the thread opens
+A project store connection belongs to the thread that opened it (sqlite3), so the job opens
 its own (``project.reopen()``) and closes it when done; the trained model is stored by the GUI
 thread (``project.add_model``) on ``succeeded``. :class:`TrainPanel` is the settings / Train /
 Cancel / progress strip that drives it. The PNG / GIF / mp4 writers are plain functions.
@@ -14,7 +15,6 @@ Cancel / progress strip that drives it. The PNG / GIF / mp4 writers are plain fu
 from __future__ import annotations
 
 import io
-import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,9 +28,10 @@ from core.atomic import atomic_write_bytes
 from core.dataset import project_training_data, to_scheme
 from core.landmarks import get_scheme
 from core.model import FaceModel, ModelError
-from core.progress import Cancelled, Reporter
+from core.progress import Reporter
+from workbench.jobs import Job, error_text
 
-__all__ = ["TrainSettings", "TrainThread", "TrainPanel", "show_error", "sweep_values",
+__all__ = ["TrainSettings", "train", "train_job", "TrainPanel", "show_error", "sweep_values",
            "write_png", "write_animation", "check_animation_path", "project_training_data",
            "to_scheme", "error_text"]
 
@@ -83,111 +84,66 @@ def write_animation(path, frames: list[np.ndarray], fps: float = 25.0) -> Path:
     return Path(path)
 
 
-def error_text(exc: BaseException) -> str:
-    """A one-line message for the user (no traceback)."""
-    if isinstance(exc, (ModelError, ValueError, OSError, RuntimeError)) and str(exc):
-        return str(exc)
-    return f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
-
-
-class TrainThread(QtCore.QThread):
-    """Train in the background.
+def train(settings: TrainSettings, project=None, training_data: Optional[TrainingData] = None,
+          source: str | None = "auto", progress=None, cancel=None) -> tuple[FaceModel, str]:
+    """Train a FaceModel; returns ``(model, note)`` (note: frames used and skipped).
 
     Parameters
     ----------
     settings : TrainSettings.
     project : the ``core.store.Project`` to read the user landmark sets from, or None when
-        ``training_data`` is given. The thread reads through its own connection
-        (``project.reopen()``, closed when done) when the project has one.
+        ``training_data`` is given; read through its own connection (``project.reopen()``,
+        closed when done) when the project has one, so this may run in any thread.
     training_data : optional callable ``() -> (images, shapes, names)``; shapes in the chosen
         scheme or its source scheme (e.g. iBUG-68 shapes for ``mouth38``).
-
-    Signals
-    -------
-    progress(float, str) : fraction done in [0, 1] and what is happening.
-    succeeded(object, str) : the trained FaceModel and a note (frames used, skipped).
-    failed(str) : a message for the user.
-    cancelled() : ``cancel()`` was honoured; nothing was produced.
+    source : which talker's frames (``core.dataset.project_training_data``).
+    progress, cancel : ``core.progress`` callbacks.
     """
-
-    progress = QtCore.Signal(float, str)
-    succeeded = QtCore.Signal(object, str)
-    failed = QtCore.Signal(str)
-    cancelled = QtCore.Signal()
-
-    def __init__(self, settings: TrainSettings, project=None,
-                 training_data: Optional[TrainingData] = None, parent=None):
-        super().__init__(parent)
-        self.settings = settings
-        self.project = project
-        self.training_data = training_data
-        self.source = "auto"  # which talker's frames; set by the view from the current media
-        self._cancel = threading.Event()
-
-    def cancel(self) -> None:
-        """Ask the job to stop at its next safe point (thread-safe)."""
-        self._cancel.set()
-
-    def is_cancelled(self) -> bool:
-        return self._cancel.is_set()
-
-    def _report(self, fraction: float, message: str) -> None:
-        self.progress.emit(float(fraction), message)
-
-    def run(self) -> None:  # in the worker thread
-        rep = Reporter(self._report, self.is_cancelled)
+    rep = Reporter(progress, cancel)
+    s = settings
+    scheme = get_scheme(s.scheme)
+    skipped: dict = {}
+    rep.step(0.0, "gathering annotated frames")
+    if training_data is not None:
+        images, raw, names = training_data()[:3]
+        shapes = []
+        for i, pts in enumerate(raw):
+            conv = to_scheme(pts, None, scheme)
+            if conv is None:
+                who = names[i] if names is not None and i < len(names) else f"shape {i}"
+                raise ModelError(f"{who}: {len(pts)} points do not fit scheme "
+                                 f"{scheme.name} ({scheme.n_points} points)")
+            shapes.append(conv)
+    else:
+        if project is None:
+            raise ModelError("no project open: training needs its annotated frames")
+        own = hasattr(project, "reopen")
+        conn = project.reopen() if own else project
         try:
-            model, note = self._train(rep)
-        except Cancelled:
-            self.cancelled.emit()
-        except Exception as exc:  # every error becomes a message, never a traceback
-            self.failed.emit(error_text(exc))
-        else:
-            if self.is_cancelled():
-                self.cancelled.emit()
-            else:
-                self.succeeded.emit(model, note)
+            images, shapes, names, skipped = project_training_data(
+                conn, scheme, rep.sub(0.0, 0.3), source=source)
+        finally:
+            if own:
+                conn.close()
+    if len(shapes) < 2:
+        extra = "".join(f"; {n} skipped ({why})" for why, n in skipped.items())
+        raise ModelError(f"{len(shapes)} complete {scheme.name} annotated frame(s){extra}: "
+                         "annotate at least 2 frames (more is better) and train again")
+    model = FaceModel.train(images, shapes, scheme=scheme, shape_variance=s.variance,
+                            appearance_variance=s.variance,
+                            max_shape_modes=s.max_shape_modes,
+                            max_appearance_modes=s.max_appearance_modes, names=list(names),
+                            progress=rep.sub(0.3, 1.0).step, cancel=cancel,
+                            provenance={"source": "workbench model view", "skipped": skipped})
+    note = f"{len(shapes)} frames" + "".join(f", {n} skipped ({w})" for w, n in skipped.items())
+    return model, note
 
-    def _train(self, rep: Reporter) -> tuple[FaceModel, str]:
-        s = self.settings
-        scheme = get_scheme(s.scheme)
-        skipped: dict = {}
-        rep.step(0.0, "gathering annotated frames")
-        if self.training_data is not None:
-            images, raw, names = self.training_data()[:3]
-            shapes = []
-            for i, pts in enumerate(raw):
-                conv = to_scheme(pts, None, scheme)
-                if conv is None:
-                    who = names[i] if names is not None and i < len(names) else f"shape {i}"
-                    raise ModelError(f"{who}: {len(pts)} points do not fit scheme "
-                                     f"{scheme.name} ({scheme.n_points} points)")
-                shapes.append(conv)
-        else:
-            if self.project is None:
-                raise ModelError("no project open: training needs its annotated frames")
-            own = hasattr(self.project, "reopen")
-            project = self.project.reopen() if own else self.project
-            try:
-                images, shapes, names, skipped = project_training_data(
-                    project, scheme, rep.sub(0.0, 0.3), source=self.source)
-            finally:
-                if own:
-                    project.close()
-        if len(shapes) < 2:
-            extra = "".join(f"; {n} skipped ({why})" for why, n in skipped.items())
-            raise ModelError(f"{len(shapes)} complete {scheme.name} annotated frame(s){extra}: "
-                             "annotate at least 2 frames (more is better) and train again")
-        model = FaceModel.train(images, shapes, scheme=scheme, shape_variance=s.variance,
-                                appearance_variance=s.variance,
-                                max_shape_modes=s.max_shape_modes,
-                                max_appearance_modes=s.max_appearance_modes, names=list(names),
-                                progress=lambda f, m: self._report(0.3 + 0.7 * f, m),
-                                cancel=self.is_cancelled,
-                                provenance={"source": "workbench model view",
-                                            "skipped": skipped})
-        note = f"{len(shapes)} frames" + "".join(f", {n} skipped ({w})" for w, n in skipped.items())
-        return model, note
+
+def train_job(settings: TrainSettings, project=None, training_data: Optional[TrainingData] = None,
+              source: str | None = "auto", parent=None) -> Job:
+    """:func:`train` as a background :class:`~workbench.jobs.Job` (not started)."""
+    return Job(lambda progress, cancel: train(settings, project, training_data, source,
+                                              progress, cancel), parent)
 
 
 def show_error(widget: QtWidgets.QWidget, session, text: str, dialog: bool = True) -> None:
@@ -220,7 +176,7 @@ class TrainPanel(QtWidgets.QGroupBox):
         self.session = session
         self.training_data = training_data
         self.show_dialogs = True
-        self.thread: TrainThread | None = None
+        self.thread: Job | None = None
         self._t0, self._project = 0.0, None
         app = QtWidgets.QApplication.instance()
         if app is not None:
@@ -272,15 +228,16 @@ class TrainPanel(QtWidgets.QGroupBox):
             self.error("Open a project first: training needs its annotated frames")
             return False
         self._project = project
-        self.thread = TrainThread(settings, None if data else project, data, self)
+        source = "auto"
         media = getattr(self.session, "media", None)
         if (media is not None and hasattr(project, "annotated_frames")
                 and len(project.annotated_frames(media.id))):
             from core.dataset import media_source
 
-            self.thread.source = media_source(media)  # the talker on screen, if annotated
+            source = media_source(media)  # the talker on screen, if annotated
+        self.thread = train_job(settings, None if data else project, data, source, self)
         self.thread.progress.connect(self._on_progress)
-        self.thread.succeeded.connect(self._on_trained)
+        self.thread.succeeded.connect(lambda result: self._on_trained(*result))
         self.thread.failed.connect(self._on_failed)
         self.thread.cancelled.connect(self._on_cancelled)
         self.thread.finished.connect(self._thread_done)
