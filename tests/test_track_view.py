@@ -106,3 +106,30 @@ def test_accept_a_fit_then_retrain_and_retrack(qtbot, window):
     assert a["annotated"][k]                        # the promoted frame is used as given
     np.testing.assert_allclose(a["landmarks"][k], pred, atol=1e-4)  # tracks store float32
     assert f"{n_before + 1} corrected or accepted frames" in view.summary.text()
+
+
+def test_the_strip_shows_the_chosen_metric_red_above_its_threshold(qtbot, window):
+    view, s = window.views["Track"], window.session
+    qtbot.waitUntil(lambda: view.arrays is not None, timeout=5000)
+    a = view.arrays
+    view.metric_combo.setCurrentIndex(1)                  # shape outlier score
+    got = view.seekbar.metric_values
+    np.testing.assert_array_equal(got[a["frames"].astype(int)], a["mahalanobis"])
+    assert view.seekbar.metric_threshold == pytest.approx(float(a["thresholds"][1]))
+    # plant one frame far above the threshold: its bar, and only its, is red
+    frame = int(a["frames"][len(a["frames"]) // 2])
+    planted = got.copy()
+    planted[:] = 0.5 * view.seekbar.metric_threshold
+    planted[frame] = 10 * view.seekbar.metric_threshold
+    view.seekbar.set_metric(planted, view.seekbar.metric_threshold, "test")
+    img = view.seekbar.grab().toImage()
+    x = int(round(float(view.seekbar._x(frame))))
+
+    def red(px, py):
+        c = img.pixelColor(px, py)
+        return c.red() > 200 and c.green() < 90 and c.blue() < 90
+
+    assert any(red(x + dx, 6) for dx in (-1, 0, 1))
+    assert not any(red(px, 16) for px in range(4, img.width() - 4) if abs(px - x) > 3)
+    view.metric_combo.setCurrentIndex(0)                  # back to the fit error
+    np.testing.assert_array_equal(view.seekbar.metric_values[a["frames"].astype(int)], a["error"])

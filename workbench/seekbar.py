@@ -24,6 +24,7 @@ class SeekBar(QtWidgets.QWidget):
         self.marks = np.zeros(0, int)
         self.predicted = np.zeros(0, int)
         self.metric_values = None
+        self.metric_threshold = None
         self.setMinimumHeight(28)
         self.setSizePolicy(QtWidgets.QSizePolicy.Policy.Expanding, QtWidgets.QSizePolicy.Policy.Fixed)
         self.setToolTip("Click or drag to seek; ticks mark annotated frames")
@@ -42,10 +43,18 @@ class SeekBar(QtWidgets.QWidget):
             self.predicted = np.asarray(predicted, int)
         self.update()
 
-    def set_metric(self, values) -> None:
-        """A per-frame metric (n_frames,) drawn as a strip above the bar (None hides it)."""
+    def set_metric(self, values, threshold: float | None = None, name: str = "") -> None:
+        """A per-frame metric (n_frames,) drawn as a strip above the bar (None hides it);
+        values above ``threshold`` are drawn red, the threshold as a dashed line."""
         self.metric_values = None if values is None else np.asarray(values, float)
+        ok = threshold is not None and np.isfinite(threshold) and threshold > 0
+        self.metric_threshold = float(threshold) if ok else None
         self.setMinimumHeight(28 if values is None else 48)
+        tip = "Click or drag to seek; ticks mark annotated frames"
+        if values is not None and name:
+            tip += f"; the strip shows {name}" + (f" (threshold {threshold:.3g}, red above it)"
+                                                  if ok else "")
+        self.setToolTip(tip)
         self.update()
 
     def _x(self, frame) -> np.ndarray:
@@ -64,12 +73,18 @@ class SeekBar(QtWidgets.QWidget):
             top = 20
             m = self.metric_values
             finite = np.isfinite(m)
+            thr = self.metric_threshold
             if finite.any():
-                hi = max(np.nanmax(m), 1e-9)
+                hi = max(np.nanmax(m), 1e-9 if thr is None else 1.25 * thr)
                 xs = self._x(np.arange(len(m)))
-                p.setPen(QtGui.QPen(QtGui.QColor(255, 150, 60)))
+                normal, over = QtGui.QPen(QtGui.QColor(255, 150, 60)), QtGui.QPen(QtGui.QColor(255, 40, 40))
                 for x, v in zip(xs[finite], m[finite]):
-                    p.drawLine(QtCore.QPointF(x, 18), QtCore.QPointF(x, 18 - 16 * v / hi))
+                    p.setPen(over if thr is not None and v > thr else normal)
+                    p.drawLine(QtCore.QPointF(x, 18), QtCore.QPointF(x, 18 - 16 * min(v / hi, 1.0)))
+                if thr is not None:
+                    y = 18 - 16 * thr / hi
+                    p.setPen(QtGui.QPen(QtGui.QColor(230, 230, 230), 1, QtCore.Qt.PenStyle.DashLine))
+                    p.drawLine(QtCore.QPointF(4, y), QtCore.QPointF(self.width() - 4, y))
         p.fillRect(QtCore.QRectF(4, top + 6, self.width() - 8, h - top - 12), QtGui.QColor(60, 60, 60))
         if len(self.predicted):
             p.setPen(QtGui.QPen(QtGui.QColor(120, 120, 200)))

@@ -27,6 +27,10 @@ from workbench.views.annotate import AnnotateView
 __all__ = ["TrackView"]
 
 CHECKS_AND_FAILED = track.CHECKS | track.FAILED  # what needs review (REINIT alone does not)
+#: the strip's choices: (label, track array, index of its threshold in ``thresholds``)
+METRICS = (("fit error (grey levels)", "error", 0),
+           ("shape outlier score (Mahalanobis^2)", "mahalanobis", 1),
+           ("jump (px from the previous frame)", "jump", 2))
 
 
 class TrackView(AnnotateView):
@@ -54,6 +58,11 @@ class TrackView(AnnotateView):
             b.setToolTip(tip)
             b.clicked.connect(slot)
             row.addWidget(b)
+        self.metric_combo = QtWidgets.QComboBox()
+        self.metric_combo.addItems([m[0] for m in METRICS])
+        self.metric_combo.setToolTip("What the strip above the seek bar shows")
+        self.metric_combo.currentIndexChanged.connect(lambda _i: self._show_metric())
+        row.addWidget(self.metric_combo)
         self.jobs = JobBar()
         row.addWidget(self.jobs, 1)
         lay.insertLayout(1, row)
@@ -87,10 +96,8 @@ class TrackView(AnnotateView):
             self.seekbar.set_metric(None)
             self.summary.setText("No track yet: press Track media (needs a model).")
             return
-        err = np.full(m.n_frames, np.nan)
         frames = self.arrays["frames"].astype(int)
-        err[frames] = self.arrays["error"]
-        self.seekbar.set_metric(err)
+        self._show_metric()
         flags = self.arrays["flags"].astype(int)
         self.flagged = np.sort(frames[(flags & CHECKS_AND_FAILED) != 0])
         self.summary.setText(
@@ -98,6 +105,20 @@ class TrackView(AnnotateView):
             f"grey levels, {len(self.flagged)} frames flagged for review (N / Shift+N); "
             f"{self.n_promoted()} corrected or accepted frames for training.")
         self._refresh_marks()
+
+    def _show_metric(self) -> None:
+        """Draw the chosen per-frame metric, with its threshold, above the seek bar."""
+        m = self.session.media
+        if self.arrays is None or m is None:
+            self.seekbar.set_metric(None)
+            return
+        label, key, k = METRICS[max(self.metric_combo.currentIndex(), 0)]
+        values = np.full(m.n_frames, np.nan)
+        frames = self.arrays["frames"].astype(int)
+        ok = (frames >= 0) & (frames < m.n_frames)
+        values[frames[ok]] = np.asarray(self.arrays[key], float)[ok]
+        thr = np.asarray(self.arrays.get("thresholds", np.full(3, np.nan)), float)
+        self.seekbar.set_metric(values, float(thr[k]) if len(thr) > k else None, label)
 
     def _refresh_marks(self) -> None:
         super()._refresh_marks()
