@@ -301,6 +301,42 @@ def _cmd_eval(args) -> int:
     return 0
 
 
+def _cmd_check(args) -> int:
+    from .progress import console_progress
+    from .store import Project
+    from .store_check import check_project
+
+    if not Project.is_project(args.project):
+        raise CommandError(f"{args.project}: not a project folder (no project.sqlite)")
+    with Project.open(args.project) as project:
+        report = check_project(project, verify=not args.quick, prune=args.prune,
+                               min_age_s=args.min_age,
+                               progress=None if args.quiet else console_progress())
+    d = report.to_dict()
+    if args.json:
+        print(json.dumps(d, indent=1))
+    else:
+        print(f"{report.project}: {'ok' if report.ok else 'PROBLEMS FOUND'} "
+              f"({report.referenced} array files referenced"
+              f"{', content verified' if report.verified else ''})")
+        for line in report.sqlite:
+            print(f"  database: {line}")
+        for m in report.missing:
+            print(f"  missing: {m['file']} ({m['what']})")
+        for c in report.corrupt:
+            print(f"  corrupt: {c['file']} ({c['what']}): {c['problem']}")
+        for m in report.media_missing:
+            print(f"  media {m['media']!r}: {m['path']} is missing"
+                  + (f" ({m['missing_images']} images)" if "missing_images" in m else ""))
+        if report.orphans:
+            print(f"  {len(report.orphans)} unreferenced files in arrays/, "
+                  f"{d['orphan_bytes'] / 1e6:.1f} MB"
+                  + (f"; pruned {len(report.pruned)}" if args.prune else
+                     " (workbench check --prune deletes those older than "
+                     f"{args.min_age:g} s)"))
+    return 0 if report.ok else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="workbench",
@@ -410,6 +446,19 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", action="store_true")
     ev.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(func=_cmd_eval)
+    ck = sub.add_parser("check", help="check a project store (database, array files, media) "
+                        "and optionally delete the array files nothing refers to")
+    ck.add_argument("project", help="a project folder")
+    ck.add_argument("--prune", action="store_true",
+                    help="delete unreferenced array files older than --min-age seconds")
+    ck.add_argument("--min-age", type=float, default=3600.0,
+                    help="age in seconds an unreferenced file must have to be pruned "
+                         "(default 3600: younger ones may belong to a run still writing)")
+    ck.add_argument("--quick", action="store_true",
+                    help="do not read the array files to verify their content")
+    ck.add_argument("--json", action="store_true")
+    ck.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    ck.set_defaults(func=_cmd_check)
     p.subcommands = sub  # so the GUI package can add its own (``gui``)
     return p
 
