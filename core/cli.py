@@ -253,6 +253,7 @@ def _cmd_synth(args) -> int:
         summary = make_video(args.project, args.output, text=args.text, phones=args.phones,
                              audio=args.audio, transcript=args.transcript, n_best=args.n,
                              context=args.context, smoothing=args.smoothing, csv_path=args.csv,
+                             background=args.background,
                              progress=None if args.quiet else console_progress())
     except (RenderError, SynthError, CodebookError, VideoError, AlignmentFormatError,
             UnknownPhoneError, UnknownWordError, AlignmentFailed, ValueError) as exc:
@@ -432,6 +433,9 @@ def build_parser() -> argparse.ArgumentParser:
     sy.add_argument("--smoothing", type=_smoothing_arg, default="gcv",
                     help="gcv (default), off, or a spline weight lam (frames^3)")
     sy.add_argument("--csv", metavar="FILE", help="also write the parameter trajectory as CSV")
+    sy.add_argument("--background", metavar="FILE",
+                    help="composite the face into this video or image (default: black) at "
+                         "the talker's mean pose")
     sy.add_argument("--json", action="store_true")
     sy.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     sy.set_defaults(func=_cmd_synth)

@@ -28,7 +28,8 @@ from .atomic import atomic_open
 from .progress import CancelFn, ProgressFn, Reporter
 
 __all__ = ["RenderError", "pose_track", "render_frames", "render_video", "write_png_frames",
-           "write_trajectory_csv", "background_frames", "utterance_phones", "make_video"]
+           "write_trajectory_csv", "background_frames", "utterance_phones", "make_video",
+           "open_background"]
 
 
 class RenderError(ValueError):
@@ -229,14 +230,39 @@ def utterance_phones(*, text: str | None = None, phones=None, audio=None,
     return list(align(audio, transcript).phones), audio, "forced alignment"
 
 
+def open_background(path):
+    """A background for :func:`render_frames` from a file: an image (``.png``, ``.jpg``, ...)
+    as one (H, W, 3) uint8 frame, else a video (checked readable here, read when rendering).
+    :class:`RenderError` naming the file if it is neither."""
+    from .dataset import DatasetError, read_image
+    from .export import VideoError, probe
+
+    p = Path(path)
+    if not p.is_file():
+        raise RenderError(f"{p}: background file not found")
+    if p.suffix.lower() in (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"):
+        try:
+            return read_image(p)
+        except DatasetError as exc:
+            raise RenderError(f"{p}: cannot read the background image ({exc})") from None
+    try:
+        if probe(p).n_frames < 1:
+            raise RenderError(f"{p}: the background video has no frames")
+    except VideoError as exc:
+        raise RenderError(f"{p}: not a readable image or video ({exc})") from None
+    return str(p)
+
+
 def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, audio=None,
                transcript: str | None = None, n_best: int = 3, context: int = 1,
-               smoothing="gcv", csv_path=None, progress: ProgressFn | None = None,
-               cancel: CancelFn | None = None) -> dict:
+               smoothing="gcv", csv_path=None, background=None,
+               progress: ProgressFn | None = None, cancel: CancelFn | None = None) -> dict:
     """End to end: input (see :func:`utterance_phones`) -> synthesis -> mp4 with its audio.
 
     ``project_dir`` holds ``codebook.npz`` and ``model.npz`` (a sample project); its
-    ``project.json`` frame size is used. Returns a summary (frames, notes, timings...).
+    ``project.json`` frame size is used, or the size of ``background`` (an image or video
+    file, :func:`open_background`: the face is composited into it at the codebook's mean pose,
+    a shorter video holding its last frame). Returns a summary (frames, notes, timings...).
     """
     import json
     import tempfile
@@ -254,6 +280,7 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
     if (project / "project.json").exists():
         fs = json.loads((project / "project.json").read_text(encoding="utf-8")).get("frame_size")
         size = (int(fs[0]), int(fs[1])) if fs else None
+    bg = None if background is None else open_background(background)
     t = {"start": time.perf_counter()}
     with tempfile.TemporaryDirectory(prefix="synth-") as tmp:
         rep.step(0.0, "phones and durations")
@@ -266,7 +293,7 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
         res = synthesize_parameters(cb, segs, n_best=n_best, context=context, smoothing=smoothing,
                                     fps=float(cb.settings.get("fps", 25.0)))
         t["synth"] = time.perf_counter()
-        info = render_video(model, res, out_mp4, audio=sound, size=size,
+        info = render_video(model, res, out_mp4, audio=sound, size=size, background=bg,
                             progress=rep.sub(0.2, 1.0).step if progress or cancel else None,
                             cancel=cancel)
         t["video"] = time.perf_counter()
@@ -279,5 +306,6 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
             "fallbacks": [{"target": c.target, "used": c.used} for c in res.choices
                           if c.used != c.target],
             "settings": res.settings, "csv": None if csv_path is None else str(csv_path),
+            "background": None if background is None else str(background),
             "ms": {"input": ms("start", "input"), "load": ms("input", "load"),
                    "synthesis": ms("load", "synth"), "render_and_encode": ms("synth", "video")}}

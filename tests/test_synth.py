@@ -269,3 +269,44 @@ def test_workbench_synth_text_end_to_end(sample, tmp_path, capsys):
     text = capsys.readouterr().out
     assert "note: CH has no observation" in text and "wrote" in text
     assert main(["synth", str(d), "--transcript", "hello", "-o", str(tmp_path / "c.mp4")]) == 2
+
+
+def test_workbench_synth_into_a_background(sample, tmp_path, capsys):
+    from core.cli import main
+    from core.export import VideoReader, probe
+
+    d, cb = sample
+    sid = _held_out(cb)
+    bg_video = d / "talker" / f"{sid}.mp4"
+    out = tmp_path / "into.mp4"
+    assert main(["synth", str(d), "--text", "Bring the blue mop.", "-o", str(out), "-q",
+                 "--background", str(bg_video), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["background"] == str(bg_video)
+    with VideoReader(out) as r, VideoReader(bg_video) as b:
+        assert (r.info.width, r.info.height) == (b.info.width, b.info.height)
+        n_bg = len(b)
+        for i in (0, len(r) - 1):
+            f, g = r.frame(i).astype(int), b.frame(min(i, n_bg - 1)).astype(int)
+            # the top rows (above the head) are the background video's, the face is new
+            assert np.abs(f[:12] - g[:12]).mean() < 2.5, np.abs(f[:12] - g[:12]).mean()
+            assert np.abs(f[100:180, 90:170] - g[100:180, 90:170]).mean() > 2 * np.abs(
+                f[:12] - g[:12]).mean()
+    # a still image as the background: the same size, its pixels outside the face
+    img = np.zeros((200, 300, 3), np.uint8)
+    img[:, :, 2] = 200
+    from PIL import Image
+    Image.fromarray(img).save(tmp_path / "blue.png")
+    assert main(["synth", str(d), "--text", "Mop.", "-o", str(tmp_path / "s.mp4"), "-q",
+                 "--background", str(tmp_path / "blue.png")]) == 0
+    info = probe(tmp_path / "s.mp4")
+    assert (info.width, info.height) == (300, 200)
+    with VideoReader(tmp_path / "s.mp4") as r:
+        corner = r.frame(0)[:20, -20:].astype(int)
+    assert abs(corner[..., 2].mean() - 200) < 8 and corner[..., 0].mean() < 10
+    # a file that is neither: one line naming it
+    (tmp_path / "junk.mp4").write_bytes(b"not a video")
+    capsys.readouterr()
+    assert main(["synth", str(d), "--text", "Mop.", "-o", str(tmp_path / "j.mp4"), "-q",
+                 "--background", str(tmp_path / "junk.mp4")]) == 2
+    err = capsys.readouterr().err
+    assert "junk.mp4" in err and "Traceback" not in err
