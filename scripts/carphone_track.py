@@ -6,8 +6,9 @@ trains a model on the clip's five hand-annotated frames (``workbench train --tal
 carphone``), tracks the clip, then promotes the reviewer's correction of frame 110
 (``sample_data/carphone/review/frame_0110.pts``) to the training set, retrains and re-tracks.
 Writes ``carphone_track.png`` (the first track) and ``carphone_review.png`` (frames 104-116 before
-and after the correction) and prints JSON: flags of both tracks, the lip error at frame 113
-against the hand-placed lips (``frame_0113_lips.ljson``), and tracking speed.
+and after the correction) and prints JSON: flags of both tracks, the lip error at frames 104
+and 113 against their hand-placed lips (``frame_0104_lips.ljson``, ``frame_0113_lips.ljson``),
+and tracking speed.
 """
 from __future__ import annotations
 
@@ -73,7 +74,7 @@ def _summary(arrays) -> dict:
 def main(out_dir: str = "docs") -> None:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    truth = read_landmarks(REVIEW / "frame_0113_lips.ljson")
+    truth = {i: read_landmarks(REVIEW / f"frame_{i:04d}_lips.ljson") for i in (104, 113)}
     correction = read_landmarks(REVIEW / "frame_0110.pts")
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp) / "project"
@@ -92,9 +93,13 @@ def main(out_dir: str = "docs") -> None:
             frames = {i: r.frame(i) for i in range(len(r))}
     lips = slice(48, 68)
 
-    def lip_err(a, i):
-        k = int(np.flatnonzero(a["frames"] == i)[0])
-        return round(float(np.linalg.norm(a["landmarks"][k][lips] - truth[lips], axis=1).mean()), 3)
+    def lip_err(a):
+        out = {}
+        for i, t in truth.items():
+            k = int(np.flatnonzero(a["frames"] == i)[0])
+            out[str(i)] = round(float(np.linalg.norm(a["landmarks"][k][lips] - t[lips],
+                                                     axis=1).mean()), 3)
+        return out
 
     picks = (10, 30, 50, 70, 90, 110)
     _grid([_tile(frames[i], a5["landmarks"][i], f"frame {i}") for i in picks], 3).save(
@@ -105,9 +110,9 @@ def main(out_dir: str = "docs") -> None:
               for i in review]
     _grid(tiles, 4).save(out / "carphone_review.png")
     print(json.dumps({"five_frames": dict(_summary(a5), fps=round(s5.fps, 1),
-                                          lip_error_113_px=lip_err(a5, 113)),
+                                          lip_error_px=lip_err(a5)),
                       "after_correction": dict(_summary(a6), fps=round(s6.fps, 1),
-                                               lip_error_113_px=lip_err(a6, 113)),
+                                               lip_error_px=lip_err(a6)),
                       "figures": [str(out / "carphone_track.png"), str(out / "carphone_review.png")]},
                      indent=1))
 

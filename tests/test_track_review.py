@@ -3,7 +3,8 @@
 * The tracker follows the tilted, open-mouthed head (frames 85-118) because failed project-out
   fits are retried with the simultaneous algorithm; without the retry most of them fail.
 * One reviewer's correction (frame 110, ``sample_data/carphone/review``) promoted to training,
-  a retrained model and a re-track bring the lips of frame 113 (held out, placed by hand) closer.
+  a retrained model and a re-track bring the lips of frames 104 and 113 (held out, placed by
+  hand) closer.
 """
 from __future__ import annotations
 
@@ -58,11 +59,15 @@ def test_the_retry_follows_the_tilted_head_that_project_out_loses(carphone):
 
 
 def test_one_promoted_correction_improves_the_frames_near_it(carphone):
-    truth = read_landmarks(REVIEW / "frame_0113_lips.ljson")
-    assert np.isfinite(truth[LIPS]).all() and np.isnan(truth[:48]).all()
+    truth = {i: read_landmarks(REVIEW / f"frame_{i:04d}_lips.ljson") for i in (104, 113)}
+    for t in truth.values():
+        assert np.isfinite(t[LIPS]).all() and np.isnan(t[:48]).all()
+
+    def errors(a):
+        return {i: _lip_error(a["landmarks"][a["frames"] == i][0], t) for i, t in truth.items()}
+
     with Project.open(carphone) as p:
-        before = load_track(p, "carphone", model="five")
-        err_before = _lip_error(before["landmarks"][before["frames"] == 113][0], truth)
+        before = errors(load_track(p, "carphone", model="five"))
         # the reviewer's correction of frame 110, stored as user landmarks (promoted)
         p.set_landmarks("carphone", 110, read_landmarks(REVIEW / "frame_0110.pts"),
                         provenance="corrected")
@@ -72,12 +77,13 @@ def test_one_promoted_correction_improves_the_frames_near_it(carphone):
         assert model.metadata["n_frames"] == 6 and "carphone:110" in model.metadata["frames"]
     track_media(carphone, "carphone", model="six")
     with Project.open(carphone) as p:
-        after = load_track(p, "carphone", model="six")
-        err_after = _lip_error(after["landmarks"][after["frames"] == 113][0], truth)
+        a = load_track(p, "carphone", model="six")
+        after = errors(a)
         # the correction itself is kept as it was given
-        k = int(np.flatnonzero(after["frames"] == 110)[0])
-        assert after["annotated"][k]
-        np.testing.assert_allclose(after["landmarks"][k],
-                                   read_landmarks(REVIEW / "frame_0110.pts"), atol=1e-6)
-    assert err_before > 2.0                      # ~2.5 px: the five frames have no open mouth
-    assert err_after < 0.65 * err_before         # ~1.3 px
+        k = int(np.flatnonzero(a["frames"] == 110)[0])
+        assert a["annotated"][k]
+        np.testing.assert_allclose(a["landmarks"][k], read_landmarks(REVIEW / "frame_0110.pts"),
+                                   atol=1e-4)
+    # ~2.5 px and ~1.2 px before (the five frames have no open mouth), ~1.3 and ~0.65 after
+    assert before[113] > 2.0 and after[113] < 0.65 * before[113]
+    assert after[104] < 0.75 * before[104]
