@@ -18,7 +18,7 @@ built on: ``PROJECT/model.npz`` (the codebook's ``model_file``), else the store'
   sentence) in a background :class:`workbench.jobs.Job` with a progress bar and Cancel;
 * **preview** -- the frames with Play / Pause and a scrub slider; the audio through QtMultimedia
   with the frame following the audio position (``frame = position_ms * fps / 1000``); without
-  an audio device the frames play on a timer and the view says so (:mod:`synth_panels`);
+  an audio device the frames play on a timer and the view says so (:mod:`synth_playback`);
 * **Fig. 3** -- a parameter's original (held-out), unsmoothed and smoothed trajectories over the
   phone tier on one time axis, joins between units marked; **units** -- per target phone the
   phone used (fallbacks marked) and the examples chosen (sentence, context, weight);
@@ -28,10 +28,13 @@ built on: ``PROJECT/model.npz`` (the codebook's ``model_file``), else the store'
 
 Every failure (unknown words, no codebook or model, Festival missing, unreadable files) is a
 message in the view, never a traceback.
+
+:class:`SynthView` is assembled from mixins: its widgets (:mod:`synth_layout`), loading the
+codebook and model (:mod:`synth_loading`) and export (:mod:`synth_export`); the panels are in
+:mod:`synth_panels` and :mod:`synth_result_panels`, the playback clock in :mod:`synth_playback`.
 """
 from __future__ import annotations
 
-import json
 import shutil
 import tempfile
 from pathlib import Path
@@ -39,21 +42,20 @@ from pathlib import Path
 import numpy as np
 from PySide6 import QtCore, QtWidgets
 
-from core.utterance import Utterance, _sha256, compute_utterance, reweight_codebook
-from workbench.jobs import Job, JobBar
-from workbench.views.synth_panels import (InputPanel, Playback, PreviewPanel, SettingsPanel,
-                                          TrajectoryPanel, UnitsTable)
+from core.utterance import Utterance, compute_utterance, reweight_codebook
+from workbench.jobs import Job
+from workbench.views.synth_export import SynthExportMixin
+from workbench.views.synth_layout import SynthLayoutMixin
+from workbench.views.synth_loading import (CODEBOOK_FILE, MODEL_FILE, NO_PROJECT_TEXT,
+                                           SynthLoadingMixin)
+from workbench.views.synth_playback import Playback
 from workbench.views.train_worker import error_text
 
 __all__ = ["SynthView", "Utterance", "compute_utterance", "reweight_codebook",
            "CODEBOOK_FILE", "MODEL_FILE", "NO_PROJECT_TEXT"]
 
-CODEBOOK_FILE = "codebook.npz"
-MODEL_FILE = "model.npz"
-NO_PROJECT_TEXT = "Open a project (a sample folder with its codebook) to synthesise."
 
-
-class SynthView(QtWidgets.QWidget):
+class SynthView(SynthLayoutMixin, SynthLoadingMixin, SynthExportMixin, QtWidgets.QWidget):
     """The "Synthesis" tab.
 
     Parameters
@@ -111,224 +113,11 @@ class SynthView(QtWidgets.QWidget):
         session.modelChanged.connect(self._model_changed)
         self.load()
 
-    # ------------------------------------------------------------------ layout
-    def _build_ui(self) -> None:
-        lay = QtWidgets.QVBoxLayout(self)
-        self.message = QtWidgets.QLabel(NO_PROJECT_TEXT, wordWrap=True)
-        self.message.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
-        self.message.setStyleSheet("padding: 6px; background: #fde8e4; color: #7a1a0a;")
-        head = QtWidgets.QHBoxLayout()
-        head.addWidget(self.message, 1)
-        self.reload_button = QtWidgets.QPushButton("Reload")
-        self.reload_button.setToolTip("Read PROJECT/codebook.npz and the model again (after "
-                                      "building a new codebook)")
-        self.reload_button.clicked.connect(lambda: self.load(self.directory))
-        head.addWidget(self.reload_button, 0, QtCore.Qt.AlignmentFlag.AlignTop)
-        lay.addLayout(head)
-        self.content = QtWidgets.QWidget()
-        cl = QtWidgets.QVBoxLayout(self.content)
-        cl.setContentsMargins(0, 0, 0, 0)
-        top = QtWidgets.QHBoxLayout()
-        self.input_panel = InputPanel()
-        self.input_panel.setMaximumHeight(110)
-        self.input_panel.submitted.connect(lambda: self.synthesise())
-        self.text_edit = self.input_panel.text_edit
-        top.addWidget(self.input_panel, 3)
-        right = QtWidgets.QVBoxLayout()
-        self.settings_panel = SettingsPanel()
-        right.addWidget(self.settings_panel)
-        row = QtWidgets.QHBoxLayout()
-        self.synth_button = QtWidgets.QPushButton("Synthesise")
-        self.synth_button.setToolTip("Unit selection, smoothing and rendering in the background")
-        self.synth_button.clicked.connect(lambda: self.synthesise())
-        self.job_bar = JobBar()
-        row.addWidget(self.synth_button)
-        row.addWidget(self.job_bar, 1)
-        right.addLayout(row)
-        top.addLayout(right, 2)
-        cl.addLayout(top)
-
-        split = QtWidgets.QSplitter(QtCore.Qt.Orientation.Horizontal)
-        self.preview = PreviewPanel()
-        self.preview.playClicked.connect(self.toggle_play)
-        self.preview.scrubbed.connect(self.seek)
-        split.addWidget(self.preview)
-        side = QtWidgets.QSplitter(QtCore.Qt.Orientation.Vertical)
-        self.trajectory = TrajectoryPanel()
-        self.trajectory.parameterPicked.connect(self.set_parameter)
-        self.trajectory.phoneClicked.connect(self.seek_unit)
-        self.units_table = UnitsTable()
-        self.units_table.unitClicked.connect(self.seek_unit)
-        side.addWidget(self.trajectory)
-        side.addWidget(self.units_table)
-        side.setSizes([330, 250])
-        split.addWidget(side)
-        split.setSizes([520, 680])
-        cl.addWidget(split, 1)
-
-        bottom = QtWidgets.QHBoxLayout()
-        self.export_mp4_button = QtWidgets.QPushButton("Export mp4...")
-        self.export_mp4_button.setToolTip("H.264 + AAC video with the utterance's audio")
-        self.export_mp4_button.clicked.connect(lambda: self.export_mp4())
-        self.export_png_button = QtWidgets.QPushButton("Export PNG frames...")
-        self.export_png_button.clicked.connect(lambda: self.export_png())
-        self.export_csv_button = QtWidgets.QPushButton("Export CSV...")
-        self.export_csv_button.setToolTip("frame, time, p1..pk, q1..ql (smoothed, raw values)")
-        self.export_csv_button.clicked.connect(lambda: self.export_csv())
-        self.status_label = QtWidgets.QLabel("")
-        self.status_label.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored,
-                                        QtWidgets.QSizePolicy.Policy.Preferred)
-        for w in (self.export_mp4_button, self.export_png_button, self.export_csv_button):
-            bottom.addWidget(w)
-        bottom.addWidget(self.status_label, 1)
-        cl.addLayout(bottom)
-        self.notes_label = QtWidgets.QLabel("")
-        self.notes_label.setWordWrap(True)
-        self.notes_label.setStyleSheet("color: #555;")
-        cl.addWidget(self.notes_label)
-        lay.addWidget(self.content, 1)
-        self.content.setEnabled(False)
-        self.preview.audio_label.setText(self._audio_device_text())
-        self._update_buttons()
-
     def _audio_device_text(self) -> str:
         if self.playback.device:
             return "Audio plays through the default output device."
         return (f"Audio output is unavailable ({self.playback.device_note}): previews play "
                 "silently on a timer; exported videos keep their sound.")
-
-    # ------------------------------------------------------------------ loading
-    def load(self, directory=None) -> bool:
-        """Read ``directory``'s (default: the session project's) codebook and its model;
-        False, with the reason in the view, if either is missing or unreadable."""
-        from core.codebook import Codebook
-
-        if self.job is not None and self._job_kind == "synthesis":
-            self.job.cancel()
-        self._clear_utterance()
-        if directory is None and self.session.project is not None:
-            directory = self.session.project.directory
-        self.directory = Path(directory) if directory is not None else None
-        self.codebook, self.model, self._reweighted, self._manifest = None, None, None, {}
-        self.content.setEnabled(False)
-        if self.directory is None:
-            return self._not_ready(NO_PROJECT_TEXT)
-        path = self.directory / CODEBOOK_FILE
-        if not path.exists():
-            return self._not_ready(
-                f"No synthesis codebook in {self.directory}: build it in the Codebook tab or "
-                f"run  workbench codebook {self.directory}")
-        try:
-            self.codebook = Codebook.load(path)
-        except Exception as exc:  # a corrupt file is a message
-            return self._not_ready(f"Cannot read the codebook {path}: {error_text(exc)}")
-        try:
-            mf = self.directory / "project.json"
-            self._manifest = json.loads(mf.read_text(encoding="utf-8")) if mf.exists() else {}
-        except (OSError, ValueError):
-            self._manifest = {}
-        cb = self.codebook
-        names = self.parameter_names()
-        self.parameter = 0
-        self.trajectory.set_parameters(names, 0)
-        self.settings_panel.set_codebook_gamma(cb.gamma)
-        self.input_panel.set_heldout([(s, self._sentence_text(s)) for s, sp in
-                                      zip(cb.sentences, cb.splits) if sp == "test"])
-        self.codebookChanged.emit(cb)
-        return self._resolve_model()
-
-    def _not_ready(self, text: str) -> bool:
-        self._show_message(text)
-        self._say(text.split(":")[0])
-        self._update_buttons()
-        return False
-
-    def _resolve_model(self) -> bool:
-        """The model the codebook's parameters belong to: PROJECT/model.npz, else the store's
-        latest (session.model), whichever has the codebook's shape and appearance counts."""
-        from core.model_io import load_model
-
-        cb = self.codebook
-        k, K = cb.n_shape, len(cb.scale)
-        tried, notes = [], []
-        path = self.directory / MODEL_FILE
-        cands = []
-        if path.exists():
-            try:
-                cands.append((f"{MODEL_FILE}", load_model(path)))
-            except Exception as exc:
-                tried.append(f"{path.name} is unreadable ({error_text(exc)})")
-        if self.session.model is not None:
-            cands.append(("the project's latest model", self.session.model))
-        for name, m in cands:
-            if m.shape.n_modes == k and m.shape.n_modes + m.appearance.n_modes == K:
-                self.model, self.model_source = m, name
-                break
-            tried.append(f"{name} has {m.shape.n_modes} + {m.appearance.n_modes} modes")
-        if self.model is None:
-            why = "; ".join(tried) or "no model.npz and no model in the project"
-            return self._not_ready(f"No face model matches the codebook ({k} shape + {K - k} "
-                                   f"appearance parameters): {why}. Train one and rebuild the "
-                                   "codebook.")
-        want = cb.settings.get("model_sha256")
-        if self.model_source == MODEL_FILE and want:
-            try:
-                if _sha256(path) != want:
-                    notes.append(f"{MODEL_FILE} has changed since the codebook was built: "
-                                 "rebuild the codebook for faithful faces")
-            except OSError:
-                pass
-        self.content.setEnabled(True)
-        self._show_message(" ".join(notes))
-        self._say(f"Codebook: {len(cb.sentences)} sentences ({cb.splits.count('test')} held "
-                  f"out), {len(cb.phonemes)} phonemes; model: {self.model_source}")
-        self._update_buttons()
-        return True
-
-    def _model_changed(self, _model) -> None:
-        if self.codebook is not None and (self.model is None
-                                          or self.model_source != MODEL_FILE):
-            self.model = None
-            self._resolve_model()
-
-    def parameter_names(self) -> list[str]:
-        """'p1'..'pk' (shape) then 'q1'..'ql' (appearance)."""
-        if self.codebook is None:
-            return []
-        k, K = self.codebook.n_shape, len(self.codebook.scale)
-        return [f"p{i + 1}" for i in range(k)] + [f"q{i + 1}" for i in range(K - k)]
-
-    def _sentence_entry(self, sid: str) -> dict:
-        for src in self._manifest.get("sources", []):
-            for s in src.get("sentences", []) or []:
-                if s.get("id") == sid:
-                    return s
-        return {}
-
-    def _sentence_text(self, sid: str) -> str:
-        text = self._sentence_entry(sid).get("text")
-        if not text:
-            text = " ".join(w.word for w in self.codebook.alignments[sid].words)
-        return text
-
-    def sentence_video(self, sid: str) -> Path | None:
-        """The held-out sentence's video: from project.json, else the store's media."""
-        video = self._sentence_entry(sid).get("video")
-        if video and (self.directory / video).is_file():
-            return self.directory / video
-        project = self.session.project
-        if project is not None:
-            try:
-                p = Path(project.media_path(sid))
-                return p if p.is_file() else None
-            except Exception:
-                return None
-        return None
-
-    def frame_size(self):
-        """(H, W) of the frames: the project's frame size (as ``workbench``'s make_video)."""
-        fs = self._manifest.get("frame_size")
-        return (int(fs[0]), int(fs[1])) if fs else None
 
     # ------------------------------------------------------------------ synthesis
     def _gamma(self) -> float:
@@ -566,79 +355,6 @@ class SynthView(QtWidgets.QWidget):
         self.preview.set_playing(playing)
         self.preview.audio_label.setText(self.playback.note)
         self.playingChanged.emit(playing)
-
-    # ------------------------------------------------------------------ export
-    def _export_target(self, path, title: str, filt: str, folder: bool = False):
-        if path is not None:
-            return Path(path)
-        stem = "utterance" if self.utterance is None else (self.utterance.sentence or "utterance")
-        if folder:
-            got = QtWidgets.QFileDialog.getExistingDirectory(self, title)
-        else:
-            got, _ = QtWidgets.QFileDialog.getSaveFileName(self, title, stem, filt)
-        return Path(got) if got else None
-
-    def _export(self, kind: str, path, fn) -> Job | None:
-        if self.utterance is None:
-            self._say("Synthesise something first")
-            return None
-        if self.job is not None:
-            self._say("Busy: wait for the running job or cancel it")
-            return None
-        self._say(f"Exporting {kind} to {path}...")
-        return self._start_job(kind, fn)
-
-    def export_mp4(self, path=None) -> Job | None:
-        """Render the utterance to an H.264 + AAC mp4 with its audio (background Job)."""
-        path = self._export_target(path, "Export mp4", "MPEG-4 video (*.mp4)")
-        if path is None or self.utterance is None:
-            return None
-        if path.suffix.lower() != ".mp4":
-            path = path.with_suffix(".mp4")
-        from core.render import render_video
-
-        utt, model, size = self.utterance, self.model, self.frame_size()
-
-        def run(progress, cancel):
-            info = render_video(model, utt.result, path, audio=str(utt.audio) if utt.audio
-                                else None, size=size or utt.frames.shape[1:3],
-                                progress=progress, cancel=cancel)
-            return ("mp4", path, f"Wrote {path}: {info.n_frames} frames, "
-                                 f"{'with' if info.has_audio else 'without'} audio")
-
-        return self._export("mp4", path, run)
-
-    def export_png(self, folder=None) -> Job | None:
-        """Write every frame as ``folder/frame_00000.png`` ... (background Job)."""
-        folder = self._export_target(folder, "Export PNG frames into a folder", "", True)
-        if folder is None or self.utterance is None:
-            return None
-        from core.render import write_png_frames
-
-        frames = self.utterance.frames
-
-        def run(progress, cancel):
-            paths = write_png_frames(iter(frames), folder, n_frames=len(frames),
-                                     progress=progress, cancel=cancel)
-            return ("png", folder, f"Wrote {len(paths)} PNG frames to {folder}")
-
-        return self._export("png", folder, run)
-
-    def export_csv(self, path=None) -> Job | None:
-        """Write the smoothed trajectory (frame, time, p1..pk, q1..ql) as CSV (background)."""
-        path = self._export_target(path, "Export trajectory CSV", "CSV (*.csv)")
-        if path is None or self.utterance is None:
-            return None
-        from core.render import write_trajectory_csv
-
-        res = self.utterance.result
-
-        def run(progress, cancel):
-            progress(0.0, "writing")
-            write_trajectory_csv(path, res)
-            return ("csv", path, f"Wrote {path}: {len(res)} frames")
-
-        return self._export("csv", path, run)
 
     # ------------------------------------------------------------------ messages
     def _show_message(self, text: str) -> None:
