@@ -15,26 +15,26 @@ a progress bar and Cancel and saves the result there atomically. Shown:
 
 All values are in the codebook's normalised units (each parameter divided by its sd). The
 state lives here; the panels (:mod:`workbench.views.codebook_panels`) only draw and signal.
+The view's sentence / phone methods are in :mod:`workbench.views.codebook_navigation` and its
+Build / Cancel methods in :mod:`workbench.views.codebook_build` (mixins of :class:`CodebookView`).
 """
 from __future__ import annotations
 
-import math
-import time
 from pathlib import Path
 
 import numpy as np
 from PySide6 import QtCore, QtWidgets
 
-from core.phones import IPA, SILENCE, VISEMES, viseme_of
-from workbench.views.codebook_panels import (HeatmapPanel, build_job, PairPlot,
-                                             PhonemePanel, RankTable, SentencePanel)
+from core.phones import IPA, VISEMES, viseme_of
+from workbench.views.codebook_build import CODEBOOK_FILE, CodebookBuildMixin
+from workbench.views.codebook_navigation import MAX_THUMBNAILS, CodebookNavigationMixin
+from workbench.views.codebook_panels import (HeatmapPanel, PairPlot, PhonemePanel, RankTable,
+                                             SentencePanel)
 from workbench.jobs import Job, error_text
 
 __all__ = ["CodebookView", "CODEBOOK_FILE", "NO_PROJECT_TEXT", "no_codebook_text",
            "viseme_order", "MAX_THUMBNAILS"]
 
-CODEBOOK_FILE = "codebook.npz"
-MAX_THUMBNAILS = 8
 NO_PROJECT_TEXT = "Open a project (a sample folder) to see its synthesis codebook."
 ORDERS = ("arpabet", "viseme")
 
@@ -68,7 +68,7 @@ def viseme_order(phonemes: list[str]) -> tuple[list[int], list[int]]:
     return order, starts
 
 
-class CodebookView(QtWidgets.QWidget):
+class CodebookView(CodebookNavigationMixin, CodebookBuildMixin, QtWidgets.QWidget):
     """The "Codebook" tab.
 
     Parameters
@@ -383,92 +383,7 @@ class CodebookView(QtWidgets.QWidget):
         self.sentence_panel.set_selected_phone(tok, seg.start, seg.end)
         self.observationSelected.emit(int(row))
 
-    def select_sentence(self, sid: str, force: bool = False) -> None:
-        """Show sentence ``sid``'s trajectory and its word and phone tiers."""
-        cb = self.codebook
-        if cb is None or sid not in cb.trajectories or (sid == self.sentence and not force):
-            return
-        changed = sid != self.sentence
-        self.sentence, m = sid, self.parameter
-        tr = cb.trajectory(sid, normalised=True)
-        t = np.linspace(tr.start, tr.end, max(10 * len(tr), 200))
-        self.sentence_panel.set_trajectory(t, tr(t)[:, m], tr.times, tr.values[:, m],
-                                           self.parameter_names()[m])
-        al = cb.alignments[sid]
-        if changed:
-            self.phone_index = -1
-            self.sentence_panel.set_tiers(
-                [(w.start, w.end, w.word) for w in al.words],
-                [(s.start, s.end, s.phone.lower()) for s in al.phones],
-                [k for k, s in enumerate(al.phones) if s.phone == SILENCE])
-            self.sentence_panel.set_selected_phone(-1)
-            split = cb.splits[cb.sentences.index(sid)]
-            self.sentence_panel.show_sentence(sid, f"({split}) " + self._sentence_text(sid))
-            self._frame_changed(self.session.frame)
-            self.sentenceSelected.emit(sid)
-
-    def _sentence_text(self, sid: str) -> str:
-        p = self.session.project
-        try:
-            text = p.get_media(sid).attributes.get("text") if p is not None else None
-        except Exception:  # not in the store: fall back on the words
-            text = None
-        return text or " ".join(w.word for w in self.codebook.alignments[sid].words)
-
-    def select_phone(self, sid: str, k: int, move_session: bool = True) -> None:
-        """Select phone ``k`` of sentence ``sid``: its phoneme's panel, the session at that
-        sentence's media and the phone's centre frame, and a strip of its frames."""
-        cb = self.codebook
-        self.select_sentence(sid)
-        seg = cb.alignments[sid].phones[k]
-        self.phone_index = k
-        self.sentence_panel.set_selected_phone(k, seg.start, seg.end)
-        self.select_phoneme(seg.phone)
-        self.phoneSelected.emit(sid, k)
-        if not move_session:
-            return
-        project = self.session.project
-        if project is None:
-            return self._say("Open the project to see this phone's frames")
-        try:
-            media = project.get_media(sid)
-        except Exception as exc:
-            self.sentence_panel.set_thumbnails(f"No frames: {error_text(exc)}", [])
-            return self._say(f"Sentence {sid} is not a media of the project")
-        fps = float(media.fps or cb.settings.get("fps", 25.0))
-        last = max(media.n_frames - 1, 0)
-        centre = int(np.clip(round(0.5 * (seg.start + seg.end) * fps), 0, last))
-        if self.session.media is None or self.session.media.id != media.id:
-            self.session.set_media(media)
-        self.session.set_frame(centre)
-        first, end = math.ceil(seg.start * fps - 1e-9), min(math.floor(seg.end * fps + 1e-9), last)
-        frames = list(range(first, end + 1)) or [centre]
-        if len(frames) > MAX_THUMBNAILS:
-            frames = sorted(set(np.round(np.linspace(first, end, MAX_THUMBNAILS)).astype(int)))
-        thumbs = []
-        try:
-            for i in frames:
-                thumbs.append((i, project.read_frame(media, int(i))))
-        except Exception as exc:
-            self._say(f"Cannot read the frames of {sid}: {error_text(exc)}")
-        self.sentence_panel.set_thumbnails(
-            f"{self._ph(seg.phone)} in {sid}, {seg.start:.2f}-{seg.end:.2f} s: frames "
-            f"{', '.join(str(i) for i, _ in thumbs)} (centre {centre})", thumbs)
-
-    # ------------------------------------------------------------------ session
-    def _media_changed(self, media) -> None:
-        cb = self.codebook
-        if cb is not None and media is not None and media.name in cb.trajectories:
-            self.select_sentence(media.name)
-
-    def _frame_changed(self, frame: int) -> None:
-        m = self.session.media
-        if self.codebook is None or m is None or m.name != self.sentence:
-            self.sentence_panel.set_cursor(None)
-            return
-        fps = float(m.fps or self.codebook.settings.get("fps", 25.0))
-        self.sentence_panel.set_cursor(frame / fps)
-
+    # ------------------------------------------------------------------ status
     def _say(self, text: str) -> None:
         self.status_label.setText(text)
         self.status_label.setToolTip(text)
@@ -483,83 +398,3 @@ class CodebookView(QtWidgets.QWidget):
         for plot in (self.pair_plot, self.phoneme_panel.plot):
             plot.enableAutoRange()
         self.sentence_panel.traj_plot.enableAutoRange(axis="y")
-
-    # ------------------------------------------------------------------ building
-    def start_build(self) -> bool:
-        """Build ``PROJECT/codebook.npz`` in the background; False (with a message) if it
-        cannot start. The view shows the new codebook when done."""
-        if self.thread is not None:
-            return False
-        project = self.session.project
-        if project is None:
-            self._say("Open a project first: the codebook is built from its sample folder")
-            return False
-        self._build_dir = Path(project.directory)
-        self.thread = build_job(self._build_dir, CODEBOOK_FILE, self._build_fn, self)
-        self.thread.progress.connect(self._on_progress)
-        self.thread.succeeded.connect(lambda result: self._on_built(*result))
-        self.thread.failed.connect(self._on_failed)
-        self.thread.cancelled.connect(self._on_cancelled)
-        self.thread.finished.connect(self._thread_done)
-        self.build_button.setEnabled(False)
-        self.cancel_button.setEnabled(True)
-        self.progress_bar.setValue(0)
-        self._t0 = time.perf_counter()
-        self._say(f"Building the codebook of {self._build_dir.name}...")
-        self.thread.start()
-        self.buildStarted.emit()
-        return True
-
-    def cancel_build(self) -> None:
-        if self.thread is not None:
-            self.thread.cancel()
-            self._say("Cancelling the codebook build...")
-
-    def is_building(self) -> bool:
-        return self.thread is not None
-
-    def _on_progress(self, fraction: float, message: str) -> None:
-        self.progress_bar.setValue(int(round(100 * fraction)))
-        self.status_label.setText(message)
-        self.buildProgress.emit(fraction, message)
-
-    def _on_built(self, codebook, path: str) -> None:
-        self.progress_bar.setValue(100)
-        project = self.session.project
-        here = project is not None and Path(project.directory) == self._build_dir
-        s = codebook.summary()
-        text = (f"Built {path} in {time.perf_counter() - self._t0:.1f} s: {s['sentences']} "
-                f"sentences, {s['observations']} observations, {s['phonemes']} phonemes")
-        if here:
-            try:
-                self.set_codebook(codebook, path=path)
-            except Exception as exc:
-                self.set_codebook(None, f"Built {path}, but cannot show it: {error_text(exc)}")
-        self._say(text)
-        self.buildFinished.emit(codebook)
-
-    def _on_failed(self, message: str) -> None:
-        self.progress_bar.setValue(0)
-        self._say(f"Building the codebook failed: {message}")
-        if self.codebook is None:
-            self.message.setText(f"Building the codebook failed:\n{message}")
-        self.buildFailed.emit(message)
-
-    def _on_cancelled(self) -> None:
-        self.progress_bar.setValue(0)
-        self._say("Codebook build cancelled; nothing was written")
-        self.buildCancelled.emit()
-
-    def _thread_done(self) -> None:
-        if self.thread is not None:
-            self.thread.wait()
-            self.thread.deleteLater()
-        self.thread = None
-        self.build_button.setEnabled(self.session.project is not None)
-        self.cancel_button.setEnabled(False)
-
-    def shutdown(self, timeout_ms: int = 15000) -> None:
-        """Cancel a running build and wait for its thread (before the window closes)."""
-        if self.thread is not None:
-            self.thread.cancel()
-            self.thread.wait(timeout_ms)

@@ -122,7 +122,8 @@ class TrackView(AnnotateView):
 
     def _refresh_marks(self) -> None:
         super()._refresh_marks()
-        if len(self.flagged) and self.session.media is not None:
+        if self.arrays is not None and self.session.media is not None:
+            # with a track, the blue ticks are the frames flagged for review (none: none)
             self.seekbar.set_marks(self.session.project.annotated_frames(self.session.media.id),
                                    self.flagged)
 
