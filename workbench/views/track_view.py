@@ -27,10 +27,10 @@ from workbench.views.annotate import AnnotateView
 __all__ = ["TrackView"]
 
 CHECKS_AND_FAILED = track.CHECKS | track.FAILED  # what needs review (REINIT alone does not)
-#: the strip's choices: (label, track array, index of its threshold in ``thresholds``)
-METRICS = (("fit error (grey levels)", "error", 0),
-           ("shape outlier score (Mahalanobis^2)", "mahalanobis", 1),
-           ("jump (px from the previous frame)", "jump", 2))
+#: the strip's choices: (label, track array, index of its threshold in ``thresholds``, tooltip)
+METRICS = (("fit error", "error", 0, "fit error (RMS grey levels)"),
+           ("shape outlier", "mahalanobis", 1, "shape outlier score (Mahalanobis^2)"),
+           ("jump", "jump", 2, "jump (mean px from the previous frame)"))
 
 
 class TrackView(AnnotateView):
@@ -112,7 +112,7 @@ class TrackView(AnnotateView):
         if self.arrays is None or m is None:
             self.seekbar.set_metric(None)
             return
-        label, key, k = METRICS[max(self.metric_combo.currentIndex(), 0)]
+        _, key, k, label = METRICS[max(self.metric_combo.currentIndex(), 0)]
         values = np.full(m.n_frames, np.nan)
         frames = self.arrays["frames"].astype(int)
         ok = (frames >= 0) & (frames < m.n_frames)
