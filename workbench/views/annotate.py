@@ -91,6 +91,7 @@ class AnnotateView(QtWidgets.QWidget):
         self.seekbar.seek.connect(self.session.set_frame)
         lay.addWidget(self.seekbar)
         self.hint = QtWidgets.QLabel()
+        self.hint.setWordWrap(True)          # a long hint wraps, never widens the window
         lay.addWidget(self.hint)
 
     VIEW = "Annotate"

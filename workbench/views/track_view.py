@@ -67,6 +67,7 @@ class TrackView(AnnotateView):
         row.addWidget(self.jobs, 1)
         lay.insertLayout(1, row)
         self.summary = QtWidgets.QLabel("No track yet: press Track media (needs a model).")
+        self.summary.setWordWrap(True)
         lay.insertWidget(2, self.summary)
         session.modelChanged.connect(lambda _m: self._load_track())
 
