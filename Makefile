@@ -20,6 +20,7 @@ $(SAMPLE)/project.json:
 	mv $(SAMPLE).partial $(SAMPLE)
 
 test: setup
+	@bash scripts/system_deps.sh --test
 	QT_QPA_PLATFORM=offscreen $(PY) -m pytest -q
 	$(VENV)/bin/lint-imports
 

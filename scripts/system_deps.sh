@@ -2,7 +2,16 @@
 # Make sure the Debian packages the workbench needs are installed.
 # As root: installs what is missing (apt-get update first). Otherwise: prints the exact apt line
 # and fails. Quick (one dpkg-query) when everything is there.
+# --test also wants what the tests need: PulseAudio (a private server with a null sink, started
+# by tests/test_audio_output.py) and its tools; missing as non-root, that test is skipped.
 set -euo pipefail
+TEST_PKGS=()
+if [ "${1:-}" = "--test" ]; then
+  # not where PipeWire serves PulseAudio clients (the packages conflict); the test then skips
+  if ! dpkg-query -W -f='${Status}' pipewire-pulse 2>/dev/null | grep -q "install ok installed"; then
+    TEST_PKGS=(pulseaudio pulseaudio-utils)
+  fi
+fi
 PKGS=(
   # Qt offscreen / xcb basics
   libgl1 libegl1 libxkbcommon0 libglib2.0-0 libfontconfig1 libfreetype6 libdbus-1-3 fonts-dejavu-core
@@ -11,12 +20,20 @@ PKGS=(
   # speech: Festival with the kal diphone voice and the CMU lexicon
   festival festvox-kallpc16k festlex-cmu
 )
+installed() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed"; }
 missing=()
 for p in "${PKGS[@]}"; do
-  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
-    missing+=("$p")
-  fi
+  installed "$p" || missing+=("$p")
 done
+missing_test=()
+for p in "${TEST_PKGS[@]+"${TEST_PKGS[@]}"}"; do
+  installed "$p" || missing_test+=("$p")
+done
+if [ ${#missing_test[@]} -gt 0 ] && [ "$(id -u)" -ne 0 ]; then
+  echo "The audio output test needs: sudo apt-get install -y ${missing_test[*]} (skipped without)" >&2
+  missing_test=()
+fi
+missing+=("${missing_test[@]+"${missing_test[@]}"}")
 [ ${#missing[@]} -eq 0 ] && exit 0
 if [ "$(id -u)" -eq 0 ]; then
   echo "installing Debian packages: ${missing[*]}" >&2

@@ -16,6 +16,22 @@ def _cmd_gui(args) -> int:
                    media=args.media)
 
 
+def _cmd_audio(args) -> int:
+    from .audio_check import check_audio
+
+    r = check_audio(args.wav)
+    if args.json:
+        import json
+        print(json.dumps(r, indent=1))
+    elif r["sound_played"]:
+        print(f"sound played through {r['device_name']!r}: it started {r['start_latency_ms']} ms "
+              f"after play; {r['frames_shown']} frames shown, at most "
+              f"{r['video_ahead_of_audio_ms']:.0f} ms ahead of the sound")
+    else:
+        print(f"no sound: {r['note'] or r['device_note']}")
+    return 0 if r["sound_played"] else 1
+
+
 def make_parser():
     parser = build_parser()
     g = parser.subcommands.add_parser("gui", help="open the workbench window")
@@ -26,6 +42,11 @@ def make_parser():
     g.add_argument("--screenshot", metavar="DIR",
                    help="render each view offscreen to DIR/<view>.png and exit")
     g.set_defaults(func=_cmd_gui)
+    a = parser.subcommands.add_parser("audio", help="play a sound through the preview's "
+                                      "playback clock and report what happened")
+    a.add_argument("wav", nargs="?", help="a wav file (default a 1 s 440 Hz tone)")
+    a.add_argument("--json", action="store_true")
+    a.set_defaults(func=_cmd_audio)
     return parser
 
 

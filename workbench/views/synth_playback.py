@@ -4,7 +4,9 @@ With an audio output device the utterance's wav plays through QtMultimedia
 (``QMediaPlayer`` + ``QAudioOutput``) and the frame shown follows the audio position,
 ``frame = floor(position_ms * fps / 1000)`` (the player reports its position in steps of
 ~40-60 ms, so between reports the position is extrapolated on a monotonic clock from the last
-one). Without a device (no sound server, as on a headless machine), or without a soundtrack,
+one). The output takes 0.2-1.5 s to start (measured through a PulseAudio sink here): until
+the player's first report the picture holds its frame instead of running ahead of the sound,
+and if no report comes within ``START_TIMEOUT_MS`` the clock carries on silently. Without a device (no sound server, as on a headless machine), or without a soundtrack,
 or when the player fails, the same clock runs on a ``QTimer`` alone and :attr:`Playback.note`
 says why there is no sound.
 """
@@ -47,6 +49,7 @@ class Playback(QtCore.QObject):
     frameChanged = QtCore.Signal(int)
     playingChanged = QtCore.Signal(bool)
     TICK_MS = 10
+    START_TIMEOUT_MS = 3000
 
     def __init__(self, parent=None, audio: bool = True):
         super().__init__(parent)
@@ -62,7 +65,8 @@ class Playback(QtCore.QObject):
         self.n, self.fps, self.frame, self.playing = 0, 25.0, 0, False
         self.note = ""
         self._origin_ms = 0.0       # position at the clock's start (timer mode)
-        self._anchor = (0.0, 0)     # (player position ms, clock ms) at the last report
+        self._anchor = (0.0, 0)     # (player position ms, clock ms) at the last report; None:
+        #                             playing, waiting for the sound to start
 
     @property
     def audio_available(self) -> bool:
@@ -121,12 +125,24 @@ class Playback(QtCore.QObject):
     def _player_position(self, ms: int) -> None:
         # reports while stopped (e.g. the rewind at the end of the media) are not the clock
         if self.clock.isValid() and self.playing and self.using_audio and self._audio_running():
+            if self._anchor is None and not -1 <= ms - self._origin_ms <= 500:
+                return                  # a stale report from before the play / seek
             self._anchor = (float(ms), self.clock.elapsed())
 
     def _position_ms(self) -> float:
         if not self.clock.isValid():
             return self._origin_ms
         now = self.clock.elapsed()
+        if self.using_audio and self._anchor is None:   # the sound has not started yet
+            if now < self.START_TIMEOUT_MS:
+                return self._origin_ms
+            self.using_audio = False
+            self.note = (f"Audio output did not start within {self.START_TIMEOUT_MS / 1000:g} s: "
+                         "the frames play on a timer, silently.")
+            if self.player is not None:
+                self.player.pause()
+            self.clock.restart()
+            return self._origin_ms
         if self.using_audio:
             pos, at = self._anchor
             if self._audio_running():  # extrapolate between the player's reports
@@ -145,7 +161,7 @@ class Playback(QtCore.QObject):
             self.seek(0)
         self._origin_ms = self.frame * 1000.0 / self.fps
         self.clock.start()
-        self._anchor = (self._origin_ms, 0)
+        self._anchor = None if self.using_audio else (self._origin_ms, 0)
         if self.using_audio:
             self.player.setPosition(int(round(self._origin_ms)))
             self.player.play()
@@ -175,7 +191,7 @@ class Playback(QtCore.QObject):
         if self.playing:
             self._origin_ms = ms
             self.clock.restart()
-            self._anchor = (ms, 0)
+            self._anchor = None if self.using_audio else (ms, 0)
         if self.using_audio:
             self.player.setPosition(int(round(ms)))
         self.frameChanged.emit(frame)
