@@ -442,7 +442,7 @@ class Tracker:
 
 # ----------------------------------------------------------------------------- review
 _REASONS = ((FAILED, "failed"), (HIGH_ERROR, "high error"), (OUTLIER, "outlier shape"),
-            (JUMP, "jump"), (REINIT, "re-initialised"))
+            (JUMP, "jump"), (REINIT, "re-initialised"), (RETRIED, "retried"))
 
 
 def suggest_frames(track_arrays: Mapping[str, np.ndarray], k: int = 20, *,

@@ -133,3 +133,22 @@ def test_the_strip_shows_the_chosen_metric_red_above_its_threshold(qtbot, window
     assert not any(red(px, 16) for px in range(4, img.width() - 4) if abs(px - x) > 3)
     view.metric_combo.setCurrentIndex(0)                  # back to the fit error
     np.testing.assert_array_equal(view.seekbar.metric_values[a["frames"].astype(int)], a["error"])
+
+
+def test_the_frames_worth_review_are_listed_and_a_click_goes_there(qtbot, window):
+    from core.track import suggest_frames
+
+    view, s = window.views["Track"], window.session
+    qtbot.waitUntil(lambda: view.arrays is not None, timeout=5000)
+    want = suggest_frames(view.arrays, k=15, min_gap=3)
+    assert want and view.suggestions.count() == len(want)
+    for k, (frame, why, score) in enumerate(want):
+        assert view.suggestions.item(k).text() == f"{frame}: {why} ({score:.2f})"
+    annotated = set(s.project.annotated_frames(s.media.id).tolist())
+    assert not annotated & {f for f, _, _ in want}             # annotated frames are not listed
+    item = view.suggestions.item(len(want) - 1)
+    view.suggestions.scrollToItem(item)
+    rect = view.suggestions.visualItemRect(item)
+    qtbot.mouseClick(view.suggestions.viewport(), QtCore.Qt.MouseButton.LeftButton,
+                     pos=rect.center())
+    assert s.frame == want[-1][0]

@@ -16,7 +16,7 @@ makes it current and tracks the media again with it.
 from __future__ import annotations
 
 import numpy as np
-from PySide6 import QtWidgets
+from PySide6 import QtCore, QtWidgets
 
 from core import track
 from workbench.commands import LandmarkState
@@ -27,6 +27,7 @@ from workbench.views.annotate import AnnotateView
 __all__ = ["TrackView"]
 
 CHECKS_AND_FAILED = track.CHECKS | track.FAILED  # what needs review (REINIT alone does not)
+SUGGESTIONS = 15                                  # frames listed as worth review
 #: the strip's choices: (label, track array, index of its threshold in ``thresholds``, tooltip)
 METRICS = (("fit error", "error", 0, "fit error (RMS grey levels)"),
            ("shape outlier", "mahalanobis", 1, "shape outlier score (Mahalanobis^2)"),
@@ -41,6 +42,7 @@ class TrackView(AnnotateView):
     def __init__(self, session, loader, shortcuts, parent=None):
         self.arrays = None           # the latest track's arrays for the current media
         self.flagged = np.zeros(0, int)
+        self.suggestions = QtWidgets.QListWidget()   # laid out by _build_suggestions
         super().__init__(session, loader, shortcuts, parent)
         lay = self.layout()
         row = QtWidgets.QHBoxLayout()
@@ -69,7 +71,40 @@ class TrackView(AnnotateView):
         self.summary = QtWidgets.QLabel("No track yet: press Track media (needs a model).")
         self.summary.setWordWrap(True)
         lay.insertWidget(2, self.summary)
+        self._build_suggestions(lay)
         session.modelChanged.connect(lambda _m: self._load_track())
+
+    def _build_suggestions(self, lay) -> None:
+        """The frames most worth review (``core.track.suggest_frames``) beside the image."""
+        self.suggestions.setToolTip("The frames most worth review, most suspicious first "
+                                    "(score: largest value / threshold); click to go there")
+        self.suggestions.itemClicked.connect(self._go_to_suggestion)
+        self.suggestions.itemActivated.connect(self._go_to_suggestion)
+        side = QtWidgets.QWidget()
+        v = QtWidgets.QVBoxLayout(side)
+        v.setContentsMargins(0, 0, 0, 0)
+        v.addWidget(QtWidgets.QLabel("Worth review"))
+        v.addWidget(self.suggestions, 1)
+        split = QtWidgets.QSplitter(QtCore.Qt.Orientation.Horizontal)
+        i = lay.indexOf(self.canvas)
+        lay.removeWidget(self.canvas)
+        split.addWidget(self.canvas)
+        split.addWidget(side)
+        split.setStretchFactor(0, 1)
+        split.setSizes([860, 290])
+        lay.insertWidget(i, split, 1)
+
+    def _go_to_suggestion(self, item) -> None:
+        self.session.set_frame(int(item.data(QtCore.Qt.ItemDataRole.UserRole)))
+
+    def _fill_suggestions(self) -> None:
+        self.suggestions.clear()
+        if self.arrays is None:
+            return
+        for frame, why, score in track.suggest_frames(self.arrays, k=SUGGESTIONS, min_gap=3):
+            it = QtWidgets.QListWidgetItem(f"{frame}: {why} ({score:.2f})")
+            it.setData(QtCore.Qt.ItemDataRole.UserRole, frame)
+            self.suggestions.addItem(it)
 
     def _bind(self, sc) -> None:
         super()._bind(sc)
@@ -87,6 +122,7 @@ class TrackView(AnnotateView):
     def _load_track(self) -> None:
         m, p = self.session.media, self.session.project
         self.arrays, self.flagged = None, np.zeros(0, int)
+        self.suggestions.clear()
         if m is None or p is None:
             self.seekbar.set_metric(None)
             return
@@ -99,6 +135,7 @@ class TrackView(AnnotateView):
             return
         frames = self.arrays["frames"].astype(int)
         self._show_metric()
+        self._fill_suggestions()
         flags = self.arrays["flags"].astype(int)
         self.flagged = np.sort(frames[(flags & CHECKS_AND_FAILED) != 0])
         self.summary.setText(
