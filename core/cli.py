@@ -209,6 +209,16 @@ def _cmd_track(args) -> int:
                             force=args.force, progress=None if args.quiet else console_progress())
     except TrackError as exc:
         raise CommandError(str(exc)) from None
+    if args.suggest:
+        from .store import Project
+        from .track import load_track, suggest_frames
+
+        with Project.open(args.project) as project:
+            for name, m in summary["media"].items():
+                a = load_track(project, name, model=summary["model_id"])
+                m["suggested"] = [] if a is None else [
+                    {"frame": f, "why": why, "score": round(sc, 3)}
+                    for f, why, sc in suggest_frames(a, k=args.suggest, min_gap=3)]
     if args.json:
         print(json.dumps(summary, indent=1))
     else:
@@ -220,6 +230,8 @@ def _cmd_track(args) -> int:
         for name, m in summary["media"].items():
             print(f"  {name:<12} {m['frames']:6d} frames {m['fps']:8.1f} fps  "
                   f"flagged {m['flagged_frames']:4d}  mean error {m['mean_error']}")
+            for sg in m.get("suggested", []):
+                print(f"      review frame {sg['frame']:5d}: {sg['why']} ({sg['score']:.2f})")
         for e in summary["errors"]:
             print(f"  error: {e['media']} {e['start']}-{e['stop']}: {e['error']}")
     return 1 if summary["errors"] else 0
@@ -414,6 +426,8 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--chunk-frames", type=int,
                     help="frames per task and resume unit (default 1000)")
     tr.add_argument("--force", action="store_true", help="re-track media already tracked")
+    tr.add_argument("--suggest", type=int, default=0, metavar="K",
+                    help="also list the K frames of each tracked media most worth review")
     tr.add_argument("--json", action="store_true", help="print the summary as JSON")
     tr.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     tr.set_defaults(func=_cmd_track)

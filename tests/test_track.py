@@ -273,3 +273,17 @@ def test_cli_track_on_a_dask_cluster(sample, tmp_path, capsys):
         _check_predicted_everywhere(d, ["s003", "s051"])
     finally:
         cluster.close()
+
+
+def test_cli_track_suggests_frames_for_review(sample, tmp_path, capsys):
+    d = copy_project(sample, tmp_path)
+    rc = cli_main(["track", str(d), "--media", "s051", "--suggest", "4", "--json", "-q"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    got = out["media"]["s051"]["suggested"]
+    with Project.open(d) as p:
+        want = suggest_frames(load_track(p, "s051"), k=4, min_gap=3)
+    assert [g["frame"] for g in got] == [f for f, _, _ in want] and len(got) == 4
+    assert [g["score"] for g in got] == sorted((g["score"] for g in got), reverse=True)
+    rc = cli_main(["track", str(d), "--media", "s051", "--force", "--suggest", "2", "-q"])
+    assert rc == 0 and capsys.readouterr().out.count("review frame") == 2
