@@ -6,6 +6,8 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 SAMPLE ?= sample_project
+MENPOFIT_VENV := .venv-menpofit
+MENPOFIT_STAMP := $(MENPOFIT_VENV)/.installed-stamp
 
 .PHONY: run test bench setup system-deps lint clean
 
@@ -24,8 +26,14 @@ test: setup
 	QT_QPA_PLATFORM=offscreen $(PY) -m pytest -q
 	$(VENV)/bin/lint-imports
 
-bench: setup
+bench: setup $(MENPOFIT_STAMP)
 	$(PY) -m bench
+
+# menpofit, the baseline of bench/bench_fit.py, in its own venv (it needs scipy<1.14, numpy<2);
+# if it cannot be installed the benchmark says so and goes on without it
+$(MENPOFIT_STAMP):
+	-@test -x $(MENPOFIT_VENV)/bin/python || $(PYTHON) -m venv $(MENPOFIT_VENV)
+	-$(MENPOFIT_VENV)/bin/pip install -q menpofit==0.7.1 "scipy<1.14" "numpy<2" && touch $@
 
 setup: system-deps $(STAMP)
 

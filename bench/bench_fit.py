@@ -7,9 +7,7 @@ Run from the repository root: ``python -m bench.bench_fit``. Prints JSON lines:
   for "project-out", "simultaneous" and "alternating" (2 levels, greyscale, eps 0.01 px, max
   30 iterations per level; ``fit_project-out_eps0.001`` the same with eps 0.001 px) on a 68-point model of ~9,500 grey reference pixels, from the
   test-style perturbed starts (5% of the face width translation, 5% scale, 5 degrees, 0.5 sd
-  of shape noise) on held-out frames. Goal: >= 300 fits/s for project-out (menpofit's
-  project-out IC takes ~30 ms per fit, 11 iterations, on a 9,000-pixel grey 68-point model on
-  this machine -- quoted from the project's REFERENCE notes, not measured here).
+  of shape noise) on held-out frames. Goal: >= 300 fits/s for project-out.
   ``mean_point_error_px``: mean landmark error against the truth after the fit.
 * ``convergence_<algorithm>``: Matthews & Baker-style convergence rates: the percentage of
   trials whose final mean point error is < 1.5 px, against the point-to-point RMS distance of
@@ -18,6 +16,12 @@ Run from the repository root: ``python -m bench.bench_fit``. Prints JSON lines:
   rescaled to that RMS). ``flagged_converged_pct`` is how often the fitter itself reported
   convergence.
 
+* ``fit_baseline_menpofit``: menpofit 0.7's project-out inverse-compositional fitter on the
+  same training and test images and the same starts, the same numbers of modes, two scales,
+  greyscale, a reference frame of the same diagonal (~9,500 pixels), measured in the same run
+  (:mod:`bench.menpofit_baseline`, in ``.venv-menpofit``, which ``make bench`` creates), with
+  ``speedup`` = its median / the workbench's median.
+
 Each figure carries the machine's 1-minute load average and the fastest fit (``best_ms``):
 on a shared 2-core machine the medians move by 2x from run to run with the load.
 """
@@ -25,7 +29,10 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -50,7 +57,38 @@ def _model(target_pixels: int = 9500):
         model = FaceModel.train(images, shapes, scheme=scheme, resolution=res)
         res *= np.sqrt(target_pixels / model.appearance.n_pixels)
     test_images, test_shapes = perturbed_set(image, shape, n=20, seed=99)
+    _model.training = (images, shapes)
     return model, test_images, test_shapes, float(np.ptp(shape[:, 0]))
+
+
+ROOT = Path(__file__).resolve().parents[1]
+BASELINE_PYTHON = Path(os.environ.get("BENCH_MENPOFIT_PYTHON",
+                                      ROOT / ".venv-menpofit" / "bin" / "python"))
+
+
+def _menpofit_baseline(model, jobs, ours_ms: float, ours_err: float) -> dict:
+    """Run bench/menpofit_baseline.py on the same data in menpofit's own venv."""
+    if not BASELINE_PYTHON.exists():
+        return {"name": "fit_baseline_menpofit",
+                "skipped": f"{BASELINE_PYTHON} not found (make bench creates .venv-menpofit)"}
+    images, shapes = _model.training
+    diagonal = float(np.hypot(*np.ptp(model.reference.apply(model.shape.mean_shape), axis=0)))
+    with tempfile.TemporaryDirectory(prefix="bench-menpofit-") as tmp:
+        data = Path(tmp) / "data.npz"
+        np.savez(data, train_images=np.stack(images), train_shapes=np.stack(shapes),
+                 test_images=np.stack([j[0] for j in jobs]),
+                 test_shapes=np.stack([j[2] for j in jobs]), starts=np.stack([j[1] for j in jobs]),
+                 shape_modes=model.shape.n_modes, appearance_modes=model.appearance.n_modes)
+        run = subprocess.run([str(BASELINE_PYTHON), str(ROOT / "bench" / "menpofit_baseline.py"),
+                              str(data), f"{diagonal:.3f}"], capture_output=True, text=True,
+                             timeout=1800)
+    if run.returncode != 0:
+        return {"name": "fit_baseline_menpofit", "skipped": run.stderr.strip()[-400:]}
+    base = json.loads(run.stdout.strip().splitlines()[-1])
+    return dict(name="fit_baseline_menpofit", unit="ms", median=base["median_ms"], **base,
+                workbench_median_ms=round(ours_ms, 3), workbench_mean_point_error_px=ours_err,
+                speedup=round(base["median_ms"] / ours_ms, 1),
+                load_avg_1min=round(os.getloadavg()[0], 2))
 
 
 def _test_start(model, gt, rng, width):
@@ -116,8 +154,11 @@ def main() -> None:
                      load_avg_1min=round(os.getloadavg()[0], 2))
         name = f"fit_{algo}" if eps == 1e-2 else f"fit_{algo}_eps{eps:g}"
         if algo == "project-out":
-            extra.update(goal_fits_per_s=300, menpofit_reference_ms=30.0)
+            extra.update(goal_fits_per_s=300)
         report(name, secs, **extra)
+        if name == "fit_project-out":
+            ours = (med * 1e3, round(float(np.mean(errs)), 4))
+    print(json.dumps(_menpofit_baseline(model, jobs, *ours)), flush=True)
     # --- convergence rate vs perturbation magnitude (Matthews & Baker 2004, Fig. 7 style) ----
     base = 0.04 * width
     n_trials = 40
