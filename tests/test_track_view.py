@@ -1,4 +1,5 @@
-"""The tracking review flow through the GUI: drag a point on a tracked frame, refit, undo."""
+"""The tracking review flow through the GUI: go to a flagged frame, drag a point, refit, undo;
+accept a fit, retrain and re-track; the metric strip; the frames worth review."""
 import numpy as np
 import pytest
 from PySide6 import QtCore, QtWidgets
@@ -20,6 +21,16 @@ def tracked(tmp_path_factory):
     build_sample(d, seed=3, limit=3, n_annotated=12, workers=1)
     assert main(["train", str(d), "-q"]) == 0
     assert main(["track", str(d), "--media", "s001", "-q"]) == 0
+    # track again with a strict fit-error bound (the 85th percentile of the first track's), so
+    # that the latest track has frames flagged for review
+    from core.track import HIGH_ERROR, load_track, track_media
+    with Project.open(d) as p:
+        a = load_track(p, "s001")
+    bound = float(np.percentile(a["error"][~a["annotated"]], 85))
+    track_media(d, "s001", settings={"error_threshold": bound})
+    with Project.open(d) as p:
+        a = load_track(p, "s001")
+    assert ((a["flags"] & HIGH_ERROR) > 0).sum() >= 5
     return d
 
 
@@ -49,7 +60,23 @@ def _show_unannotated_frame(qtbot, win, first: int) -> int:
 
 def test_review_drag_refit_undo(qtbot, window):
     win, view, s = window, window.views["Track"], window.session
-    frame = _show_unannotated_frame(qtbot, win, 5)
+    qtbot.waitUntil(lambda: view.arrays is not None, timeout=5000)
+    assert len(view.flagged) >= 5
+    s.set_frame(0)
+    qtbot.keyClick(win, QtCore.Qt.Key.Key_N)                  # next flagged frame
+    frame = s.frame
+    assert frame == int(view.flagged[0]) and frame > 0
+    qtbot.keyClick(win, QtCore.Qt.Key.Key_N)
+    assert s.frame == int(view.flagged[1])
+    qtbot.keyClick(win, QtCore.Qt.Key.Key_N, QtCore.Qt.KeyboardModifier.ShiftModifier)
+    assert s.frame == frame
+    user = set(s.project.annotated_frames(s.media.id).tolist())
+    while frame in user:                                     # a flagged frame to correct
+        qtbot.keyClick(win, QtCore.Qt.Key.Key_N)
+        assert s.frame != frame
+        frame = s.frame
+    qtbot.waitUntil(lambda: view.image is not None and view._shown == frame, timeout=5000)
+    assert "flagged: high fit error" in view.hint.text()
     view.fit_view()
     QtWidgets.QApplication.processEvents()
     assert view.arrays is not None and view.seekbar.metric_values is not None
