@@ -95,11 +95,17 @@ class TrackView(AnnotateView):
         lay.insertWidget(i, split, 1)
 
     def _go_to_suggestion(self, item) -> None:
-        self.session.set_frame(int(item.data(QtCore.Qt.ItemDataRole.UserRole)))
+        frame = item.data(QtCore.Qt.ItemDataRole.UserRole)
+        if frame is not None:
+            self.session.set_frame(int(frame))
 
     def _fill_suggestions(self) -> None:
         self.suggestions.clear()
         if self.arrays is None:
+            it = QtWidgets.QListWidgetItem("(track the media: the frames most\nworth review "
+                                           "are listed here)")
+            it.setFlags(QtCore.Qt.ItemFlag.NoItemFlags)
+            self.suggestions.addItem(it)
             return
         for frame, why, score in track.suggest_frames(self.arrays, k=SUGGESTIONS, min_gap=3):
             it = QtWidgets.QListWidgetItem(f"{frame}: {why} ({score:.2f})")
@@ -122,7 +128,7 @@ class TrackView(AnnotateView):
     def _load_track(self) -> None:
         m, p = self.session.media, self.session.project
         self.arrays, self.flagged = None, np.zeros(0, int)
-        self.suggestions.clear()
+        self._fill_suggestions()
         if m is None or p is None:
             self.seekbar.set_metric(None)
             return
