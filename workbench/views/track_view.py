@@ -137,7 +137,10 @@ class TrackView(AnnotateView):
         self.arrays = load_track(p, m)  # every stored chunk of the latest model, merged
         if self.arrays is None:
             self.seekbar.set_metric(None)
-            self.summary.setText("No track yet: press Track media (needs a model).")
+            self.summary.setText(
+                "No track of this media yet: press Track media (T)." if self.session.model
+                is not None else "No track yet, and no model: train one in the Model view, "
+                "then press Track media (T).")
             return
         frames = self.arrays["frames"].astype(int)
         self._show_metric()
