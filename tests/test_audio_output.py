@@ -62,11 +62,12 @@ def test_the_preview_plays_real_sound_and_the_picture_waits_for_it(sound_server,
     assert out.returncode == 0, out.stdout + out.stderr[-2000:]
     r = json.loads(out.stdout)
     assert r["device"] and r["player_took_sound"] and r["sound_played"], r
-    # the picture follows the sound: it holds until the sound starts, never steps back, reaches
-    # the last frame, and is never ahead by more than the player's reporting granularity
+    # the picture follows the sound: it holds until the sound starts (it used to run ahead by
+    # 0.7-1.5 s here), never steps back, reaches the last frame, and is never ahead by more
+    # than sound may lag a picture unnoticed (~125 ms, ITU-R BT.1359; typically < 40 ms here)
     assert r["first_frame_ms"] >= r["start_latency_ms"] - 5, r
     assert r["frames_monotonic"] and r["last_frame"] == r["frames"] - 1, r
-    assert r["video_ahead_of_audio_ms"] < 80, r
+    assert r["video_ahead_of_audio_ms"] < 125, r
     # and the tone reached the sink
     x = np.fromfile(raw, "<i2").astype(float)
     assert len(x) > 0.8 * RATE, f"recorded {len(x) / RATE:.2f} s"
