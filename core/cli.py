@@ -16,6 +16,13 @@ import numpy as np
 __all__ = ["build_parser", "run", "CommandError"]
 
 
+def _progress(args):
+    """The console progress bar of a subcommand, or None with ``-q``."""
+    from .progress import console_progress
+
+    return None if args.quiet else console_progress()
+
+
 class CommandError(Exception):
     """A user-facing error: printed as one line, exit status 2."""
 
@@ -24,14 +31,13 @@ def _cmd_train(args) -> int:
     from .dataset import load_annotated_folder
     from .landmarks import get_scheme
     from .model import FaceModel
-    from .progress import console_progress
 
     from .dataset import project_training_data
     from .store import Project
 
     scheme = get_scheme(args.scheme) if args.scheme else None
     src = Path(args.source)
-    progress = None if args.quiet else console_progress()
+    progress = _progress(args)
     project = None
     if Project.is_project(src) or (src / "project.json").exists():
         project = Project.open(src) if Project.is_project(src) else Project.create_from_sample(src)
@@ -112,7 +118,6 @@ def _cmd_scheme(args) -> int:
 
 def _cmd_sample(args) -> int:
     from .contact import contact_sheet
-    from .progress import console_progress
     from .sample import SampleError, build_sample
 
     out = Path(args.directory)
@@ -122,7 +127,7 @@ def _cmd_sample(args) -> int:
     if not existing:
         try:
             manifest = build_sample(out, seed=args.seed, limit=args.limit, workers=args.workers,
-                                    progress=None if args.quiet else console_progress())
+                                    progress=_progress(args))
         except SampleError as exc:
             raise CommandError(str(exc)) from None
         talker = manifest["sources"][0]["sentences"]
@@ -168,14 +173,13 @@ def _cmd_codebook(args) -> int:
     from .codebook import CodebookError, build_codebook
     from .export import VideoError
     from .phones import UnknownPhoneError
-    from .progress import console_progress
 
     project = Path(args.project)
     out = project / "codebook.npz"
     try:
         cb = build_codebook(project, n_samples=args.samples, shape_weight=args.shape_weight,
                             gamma=args.gamma, v_statistic=args.v_statistic,
-                            progress=None if args.quiet else console_progress())
+                            progress=_progress(args))
         cb.save(out)
     except (CodebookError, AlignmentFormatError, UnknownPhoneError, VideoError) as exc:
         raise CommandError(str(exc)) from None
@@ -199,14 +203,13 @@ def _cmd_codebook(args) -> int:
 
 
 def _cmd_track(args) -> int:
-    from .progress import console_progress
     from .track_batch import TrackError, run_batch
 
     settings = {"chunk_frames": args.chunk_frames} if args.chunk_frames else None
     try:
         summary = run_batch(args.project, media=args.media, model=args.model,
                             settings=settings, workers=args.workers, scheduler=args.scheduler,
-                            force=args.force, progress=None if args.quiet else console_progress())
+                            force=args.force, progress=_progress(args))
     except TrackError as exc:
         raise CommandError(str(exc)) from None
     if args.suggest:
@@ -256,7 +259,6 @@ def _cmd_synth(args) -> int:
     from .export import VideoError
     from .forced_align import AlignmentFailed
     from .phones import UnknownPhoneError
-    from .progress import console_progress
     from .render import RenderError, make_video
     from .sentences import UnknownWordError
     from .synth import SynthError
@@ -266,7 +268,7 @@ def _cmd_synth(args) -> int:
                              audio=args.audio, transcript=args.transcript, n_best=args.n,
                              context=args.context, smoothing=args.smoothing, csv_path=args.csv,
                              background=args.background,
-                             progress=None if args.quiet else console_progress())
+                             progress=_progress(args))
     except (RenderError, SynthError, CodebookError, VideoError, AlignmentFormatError,
             UnknownPhoneError, UnknownWordError, AlignmentFailed, ValueError) as exc:
         raise CommandError(str(exc)) from None
@@ -288,12 +290,11 @@ def _cmd_synth(args) -> int:
 def _cmd_eval(args) -> int:
     from .codebook import CodebookError
     from .evaluate import EvaluationError, evaluate_project
-    from .progress import console_progress
 
     try:
         ev = evaluate_project(args.project, n_values=tuple(args.n), context=args.context,
                               smoothing=args.smoothing, seed=args.seed,
-                              progress=None if args.quiet else console_progress())
+                              progress=_progress(args))
     except (EvaluationError, CodebookError) as exc:
         raise CommandError(str(exc)) from None
     if args.json:
@@ -315,7 +316,6 @@ def _cmd_eval(args) -> int:
 
 
 def _cmd_check(args) -> int:
-    from .progress import console_progress
     from .store import Project
     from .store_check import check_project
 
@@ -324,7 +324,7 @@ def _cmd_check(args) -> int:
     with Project.open(args.project) as project:
         report = check_project(project, verify=not args.quick, prune=args.prune,
                                min_age_s=args.min_age,
-                               progress=None if args.quiet else console_progress())
+                               progress=_progress(args))
     d = report.to_dict()
     if args.json:
         print(json.dumps(d, indent=1))

@@ -397,9 +397,11 @@ class Tracker:
             again = self.retry_fitter if found else None
             if again is not None:
                 c = self._assess(again.fit(img, begin, fixed=fixed), prev, prev_ok)
-                if not c.bits:
+                if not c.bits:                  # the retry passes: kept, not for review
                     c.bits, found = RETRIED, 0
-                f = c if not c.bits or self._worse(f, c, prev_ok) else f
+                    f = c
+                elif self._worse(f, c, prev_ok):
+                    f = c
             if found and s.reinit:
                 tried = [f]
                 refit = again or self.fitter

@@ -1,6 +1,7 @@
 """Tracking the media of a project (:mod:`core.track` does the per-frame work): thresholds
-learned from its annotated frames (:mod:`core.track_learn`), results stored chunk by chunk, whole videos and chunks of
-long ones in parallel processes or on a Dask cluster, and resuming what was stored.
+learned from its annotated frames (:mod:`core.track_learn`), results stored chunk by chunk,
+whole videos and chunks of long ones in parallel processes or on a Dask cluster, and resuming
+what was stored.
 
 Storage: each chunk writes its predicted landmark sets (``set_many_landmarks``, provenance
 ``predicted``, source ``track:model=<id>``, every frame -- annotated ones with the user's
@@ -41,7 +42,8 @@ from .model import FaceModel
 from .progress import CancelFn, Cancelled, ProgressFn, Reporter
 from .track import (CHECKS, FAILED, FLAG_NAMES, Thresholds, Tracker, TrackSettings,
                     mean_pose_start)
-from .track_learn import _annotated_rows, _source, learn_thresholds, model_sources
+from .dataset import media_source
+from .track_learn import _annotated_rows, learn_thresholds, model_sources
 
 __all__ = ["learn_thresholds", "track_media", "track_range", "TrackSummary", "load_track",
            "run_batch", "run_chunk", "plan_chunks", "coverage", "model_sources", "TrackError"]
@@ -119,7 +121,7 @@ def _tag(model_row) -> str:
 def _fallback(project, model: FaceModel, media) -> np.ndarray:
     """Mean shape at the mean pose of the annotated frames of the other media of the same
     talker, else of the model's talkers, else of the model's training frames."""
-    for sources in ({_source(media)}, model_sources(project, model)):
+    for sources in ({media_source(media)}, model_sources(project, model)):
         shapes = [p for m, _, p in _annotated_rows(model, project, sources=sources or set())
                   if m.id != media.id]
         if shapes:
@@ -389,7 +391,7 @@ def run_batch(project_dir, *, media: list[str] | None = None, model=None,
         fm, fitter = _model_and_fitter(project, row, s)
         talkers = model_sources(project, fm)
         targets = [project.get_media(n) for n in media] if media else [
-            m for m in project.media() if talkers is None or _source(m) in talkers]
+            m for m in project.media() if talkers is None or media_source(m) in talkers]
         thr = learn_thresholds(fm, project, settings=s, fitter=fitter,
                                progress=_part(rep, 0.0, 0.05))
         tasks, skipped = [], []

@@ -9,6 +9,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .align import Similarity
+from .dataset import media_source
 from .fit import AAMFitter
 from .fit_basis import LUMA
 from .model import FaceModel
@@ -22,16 +23,11 @@ __all__ = ["learn_thresholds", "model_sources", "MAX_LEARNING_FRAMES"]
 MAX_LEARNING_FRAMES = 200
 
 
-def _source(media) -> str:
-    """The talker a media shows: its ``source`` attribute (sample projects), else its name."""
-    return str((media.attributes or {}).get("source") or media.name)
-
-
 def model_sources(project, model: FaceModel) -> set[str] | None:
-    """The talkers (:func:`_source`) of the media the model was trained on (from its
-    ``frames`` metadata, ``media:frame``), or None if unknown."""
+    """The talkers (:func:`core.dataset.media_source`) of the media the model was trained on
+    (from its ``frames`` metadata, ``media:frame``), or None if unknown."""
     names = {str(f).rsplit(":", 1)[0] for f in model.metadata.get("frames", [])}
-    found = {_source(m) for m in project.media() if m.name in names}
+    found = {media_source(m) for m in project.media() if m.name in names}
     return found or None
 
 
@@ -40,7 +36,7 @@ def _annotated_rows(model: FaceModel, project, media=None, complete: bool = True
     """(media, frame, points in the model's scheme) of the user landmark sets (of one media,
     or of the media of ``sources``), fully placed ones only if ``complete``."""
     from .dataset import to_scheme
-    by_id = {m.id: m for m in project.media() if sources is None or _source(m) in sources}
+    by_id = {m.id: m for m in project.media() if sources is None or media_source(m) in sources}
     out = []
     for row in project.iter_landmarks(None if media is None else media.id, kind="user"):
         pts = row.points if model.scheme is None else to_scheme(row.points, row.scheme,

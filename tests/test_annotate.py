@@ -23,20 +23,13 @@ def project_dir(tmp_path):
 
 
 @pytest.fixture
-def window(qtbot, project_dir):
-    from workbench.app import MainWindow
-
-    win = MainWindow()
-    qtbot.addWidget(win)
-    win.resize(1000, 760)
-    win.show()
-    assert win.open_project(project_dir)
+def window(qtbot, project_dir, open_window):
+    win = open_window(project_dir, (1000, 760))
     view = win.views["Annotate"]
     qtbot.waitUntil(lambda: view.image is not None, timeout=5000)
     view.fit_view()
     QtWidgets.QApplication.processEvents()
-    yield win
-    win.close()
+    return win
 
 
 def _widget_pos(view, x, y) -> QtCore.QPoint:

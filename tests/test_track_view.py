@@ -35,18 +35,11 @@ def tracked(tmp_path_factory):
 
 
 @pytest.fixture
-def window(qtbot, tracked):
-    from workbench.app import MainWindow
-
-    win = MainWindow()
-    qtbot.addWidget(win)
-    win.resize(1000, 800)
-    win.show()
-    assert win.open_project(tracked)
+def window(tracked, open_window):
+    win = open_window(tracked)
     win.tabs.setCurrentWidget(win.views["Track"])
     win.session.set_media(win.session.project.get_media("s001"))
-    yield win
-    win.close()
+    return win
 
 
 def _show_unannotated_frame(qtbot, win, first: int) -> int:

@@ -43,6 +43,8 @@ class TrackView(AnnotateView):
         self.arrays = None           # the latest track's arrays for the current media
         self.flagged = np.zeros(0, int)
         self.suggestions = QtWidgets.QListWidget()   # laid out by _build_suggestions
+        self._hooked = None          # the training panel whose signals retrain() listens to
+        self._retrain_media = None   # media id to re-track when the retraining finishes
         super().__init__(session, loader, shortcuts, parent)
         lay = self.layout()
         row = QtWidgets.QHBoxLayout()
@@ -278,7 +280,7 @@ class TrackView(AnnotateView):
         if self.jobs.busy():
             self.session.status.emit("Wait for the tracking to finish, or cancel it")
             return
-        if getattr(self, "_hooked", None) is not panel:
+        if self._hooked is not panel:
             panel.finished_model.connect(self._retrained)
             panel.progressed.connect(self._retrain_progress)
             panel.failed.connect(self._retrain_over)
@@ -290,13 +292,13 @@ class TrackView(AnnotateView):
             self._retrain_media = None
 
     def _retrained(self, _model) -> None:
-        media, self._retrain_media = getattr(self, "_retrain_media", None), None
+        media, self._retrain_media = self._retrain_media, None
         m = self.session.media
         if media is not None and m is not None and m.id == media:
             self.track_media()
 
     def _retrain_progress(self, fraction: float, message: str) -> None:
-        if getattr(self, "_retrain_media", None) is not None:
+        if self._retrain_media is not None:
             self.summary.setText(f"Retraining ({100 * fraction:.0f}%): {message}")
 
     def _retrain_over(self, *_args) -> None:
