@@ -275,7 +275,7 @@ def run_gui(project: str | None, screenshot_dir: str | None = None, frame: int |
         try:
             win.session.set_media(win.session.project.get_media(media))
         except Exception as exc:             # unknown name: say so, do not open half-way
-            print(f"workbench gui: error: {folder}: no media {media!r} ({exc})", file=sys.stderr)
+            print(f"workbench gui: error: {exc}", file=sys.stderr)   # names project and media
             win.close()
             return 2
     if frame is not None:
