@@ -10,10 +10,10 @@ import time
 import numpy as np
 
 from bench._harness import report, time_call
-from core.align import Similarity
-from core.model import FaceModel
-from core.pca import PCA
-from core.examples import astronaut_face, perturbed_set
+from core.shape.procrustes import Similarity
+from core.model.face_model import FaceModel
+from core.model.pca import PCA
+from core.sample.examples import astronaut_face, perturbed_set
 
 
 def main() -> None:

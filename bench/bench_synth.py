@@ -28,13 +28,13 @@ from pathlib import Path
 import numpy as np
 
 from bench._harness import report, time_call
-from core.align import Similarity
-from core.alignment import Segment
-from core.codebook import Codebook, build_codebook
-from core.export import VideoReader, read_audio
-from core.model import FaceModel
-from core.render import render_frames, render_video
-from core.synth import synthesize_parameters
+from core.shape.procrustes import Similarity
+from core.speech.alignment import Segment
+from core.synthesis.codebook import Codebook, build_codebook
+from core.media.video import VideoReader, read_audio
+from core.model.face_model import FaceModel
+from core.synthesis.render import render_frames, render_video
+from core.synthesis.unit_selection import synthesize_parameters
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 CACHE = Path(tempfile.gettempdir()) / "tfw_bench_cache"
@@ -47,7 +47,7 @@ def project() -> Path:
                                              CACHE / "sample_seed0_v1"]:
         if (d / "codebook.npz").exists() and (d / "model.npz").exists():
             return d
-    from core.sample import build_sample
+    from core.sample.corpus import build_sample
 
     d = CACHE / "sample_seed0_v1"
     t0 = time.perf_counter()

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from bench._harness import report, time_call
-from core.warp import PiecewiseAffineWarp
+from core.model.warp import PiecewiseAffineWarp
 
 
 def face_shape() -> np.ndarray:

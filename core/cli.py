@@ -18,7 +18,7 @@ __all__ = ["build_parser", "run", "CommandError"]
 
 def _progress(args):
     """The console progress bar of a subcommand, or None with ``-q``."""
-    from .progress import console_progress
+    from core.media.progress import console_progress
 
     return None if args.quiet else console_progress()
 
@@ -28,12 +28,12 @@ class CommandError(Exception):
 
 
 def _cmd_train(args) -> int:
-    from .dataset import load_annotated_folder
-    from .landmarks import get_scheme
-    from .model import FaceModel
+    from core.shape.dataset import load_annotated_folder
+    from core.shape.landmarks import get_scheme
+    from core.model.face_model import FaceModel
 
-    from .dataset import project_training_data
-    from .store import Project
+    from core.shape.dataset import project_training_data
+    from core.store.project import Project
 
     scheme = get_scheme(args.scheme) if args.scheme else None
     src = Path(args.source)
@@ -94,7 +94,7 @@ def _print_summary(summary: dict, as_json: bool) -> None:
 
 
 def _cmd_model(args) -> int:
-    from .model import FaceModel
+    from core.model.face_model import FaceModel
 
     model = FaceModel.load(args.model)
     summary = model.summary()
@@ -105,7 +105,7 @@ def _cmd_model(args) -> int:
 
 
 def _cmd_scheme(args) -> int:
-    from .landmarks import get_scheme
+    from core.shape.landmarks import get_scheme
 
     scheme = get_scheme(args.name)
     if args.output:
@@ -117,8 +117,8 @@ def _cmd_scheme(args) -> int:
 
 
 def _cmd_sample(args) -> int:
-    from .contact import contact_sheet
-    from .sample import SampleError, build_sample
+    from core.sample.contact_sheet import contact_sheet
+    from core.sample.corpus import SampleError, build_sample
 
     out = Path(args.directory)
     existing = (out / "project.json").exists()
@@ -155,7 +155,7 @@ def _cmd_sample(args) -> int:
 
 def _register_codebook(project: Path, path: Path, cb) -> None:
     """Keep the codebook in the project store too (arrays by content hash, settings)."""
-    from .store import Project
+    from core.store.project import Project
 
     if not Project.is_project(project):
         return
@@ -169,10 +169,10 @@ def _register_codebook(project: Path, path: Path, cb) -> None:
 
 
 def _cmd_codebook(args) -> int:
-    from .alignment import AlignmentFormatError
-    from .codebook import CodebookError, build_codebook
-    from .export import VideoError
-    from .phones import UnknownPhoneError
+    from core.speech.alignment import AlignmentFormatError
+    from core.synthesis.codebook import CodebookError, build_codebook
+    from core.media.video import VideoError
+    from core.speech.phones import UnknownPhoneError
 
     project = Path(args.project)
     out = project / "codebook.npz"
@@ -203,7 +203,7 @@ def _cmd_codebook(args) -> int:
 
 
 def _cmd_track(args) -> int:
-    from .track_batch import TrackError, run_batch
+    from core.tracking.batch import TrackError, run_batch
 
     settings = {"chunk_frames": args.chunk_frames} if args.chunk_frames else None
     try:
@@ -213,8 +213,9 @@ def _cmd_track(args) -> int:
     except TrackError as exc:
         raise CommandError(str(exc)) from None
     if args.suggest:
-        from .store import Project
-        from .track import load_track, suggest_frames
+        from core.store.project import Project
+        from core.tracking.batch import load_track
+        from core.tracking.tracker import suggest_frames
 
         with Project.open(args.project) as project:
             for name, m in summary["media"].items():
@@ -254,14 +255,14 @@ def _smoothing_arg(text: str):
 
 
 def _cmd_synth(args) -> int:
-    from .alignment import AlignmentFormatError
-    from .codebook import CodebookError
-    from .export import VideoError
-    from .forced_align import AlignmentFailed
-    from .phones import UnknownPhoneError
-    from .render import RenderError, make_video
-    from .sentences import UnknownWordError
-    from .synth import SynthError
+    from core.speech.alignment import AlignmentFormatError
+    from core.synthesis.codebook import CodebookError
+    from core.media.video import VideoError
+    from core.speech.forced_align import AlignmentFailed
+    from core.speech.phones import UnknownPhoneError
+    from core.synthesis.render import RenderError, make_video
+    from core.speech.sentences import UnknownWordError
+    from core.synthesis.unit_selection import SynthError
 
     try:
         summary = make_video(args.project, args.output, text=args.text, phones=args.phones,
@@ -288,8 +289,8 @@ def _cmd_synth(args) -> int:
 
 
 def _cmd_eval(args) -> int:
-    from .codebook import CodebookError
-    from .evaluate import EvaluationError, evaluate_project
+    from core.synthesis.codebook import CodebookError
+    from core.synthesis.evaluate import EvaluationError, evaluate_project
 
     try:
         ev = evaluate_project(args.project, n_values=tuple(args.n), context=args.context,
@@ -316,8 +317,8 @@ def _cmd_eval(args) -> int:
 
 
 def _cmd_check(args) -> int:
-    from .store import Project
-    from .store_check import check_project
+    from core.store.project import Project
+    from core.store.check import check_project
 
     if not Project.is_project(args.project):
         raise CommandError(f"{args.project}: not a project folder (no project.sqlite)")
@@ -483,14 +484,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def run(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
     """Parse and dispatch; user errors become one line on stderr and exit status 2."""
-    from .dataset import DatasetError
-    from .festival import FestivalError
-    from .formats import LandmarkFormatError
-    from .landmarks import SchemeError
-    from .model import ModelError
-    from .model_io import ModelFormatError
-    from .progress import Cancelled
-    from .store_import import StoreError
+    from core.shape.dataset import DatasetError
+    from core.speech.festival import FestivalError
+    from core.shape.formats import LandmarkFormatError
+    from core.shape.landmarks import SchemeError
+    from core.model.face_model import ModelError
+    from core.model.model_file import ModelFormatError
+    from core.media.progress import Cancelled
+    from core.store.records import StoreError
 
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

@@ -6,12 +6,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.alignment import (
-    Alignment, AlignmentError, AlignmentFormatError, Segment, Word, read_alignment,
-    read_csv_alignment, read_lab, read_segs_alignment, read_textgrid, write_alignment,
-    write_csv_alignment, write_lab, write_textgrid,
-)
-from core.phones import PHONES, SILENCE, UnknownPhoneError
+from core.speech.alignment import Alignment, AlignmentError, AlignmentFormatError, Segment, Word
+from core.speech.alignment_files import (read_alignment, read_csv_alignment, read_lab,
+                                         read_segs_alignment, read_textgrid, write_alignment,
+                                         write_csv_alignment, write_lab, write_textgrid)
+from core.speech.phones import PHONES, SILENCE, UnknownPhoneError
 
 
 def _example() -> Alignment:

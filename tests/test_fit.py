@@ -9,11 +9,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.align import Similarity
-from core.examples import astronaut_face, perturbed_set
-from core.fit import AAMFitter, FitResult, fit_error
-from core.fit_basis import similarity_basis
-from core.model import FaceModel
+from core.shape.procrustes import Similarity
+from core.sample.examples import astronaut_face, perturbed_set
+from core.fitting.fitter import AAMFitter, FitResult, fit_error
+from core.fitting.basis import similarity_basis
+from core.model.face_model import FaceModel
 
 N_TRIALS = 3          # perturbed starts per held-out frame (10 frames)
 

@@ -4,12 +4,12 @@ import json
 import numpy as np
 import pytest
 
-from core.align import Similarity
-from core.examples import astronaut_face, perturbed_set
-from core.landmarks import mouth38
-from core.model import FaceModel, ModelError, ShapeModel
-from core.model_io import FORMAT_VERSION, ModelFormatError
-from core.progress import Cancelled
+from core.shape.procrustes import Similarity
+from core.sample.examples import astronaut_face, perturbed_set
+from core.shape.landmarks import mouth38
+from core.model.face_model import FaceModel, ModelError, ShapeModel
+from core.model.model_file import FORMAT_VERSION, ModelFormatError
+from core.media.progress import Cancelled
 
 
 @pytest.fixture(scope="module")

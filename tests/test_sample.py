@@ -5,13 +5,13 @@ import cv2
 import numpy as np
 import pytest
 
-from core.alignment import read_lab, read_textgrid
+from core.speech.alignment_files import read_lab, read_textgrid
 from core.cli import main
-from core.export import VideoReader, probe
-from core.festival import festival_available
-from core.formats import read_pts
-from core.sample import build_sample
-from core.talker import inner_gap
+from core.media.video import VideoReader, probe
+from core.speech.festival import festival_available
+from core.shape.formats import read_pts
+from core.sample.corpus import build_sample
+from core.sample.talker import inner_gap
 
 pytestmark = pytest.mark.skipif(not festival_available(), reason="Festival is not installed")
 

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from core.cli import main as cli_main
-from core.sample import carphone_path
-from core.store import Project
-from core.store_check import check_project
+from core.sample.corpus import carphone_path
+from core.store.project import Project
+from core.store.check import check_project
 
 
 @pytest.fixture

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from core.alignment import Segment
-from core.articulation import CONTROLS, NEUTRAL, Style, controls_at, phone_target
-from core.examples import astronaut_face
-from core.talker import SyntheticTalker, controls_to_shape, head_motion, inner_gap
+from core.speech.alignment import Segment
+from core.sample.articulation import CONTROLS, NEUTRAL, Style, controls_at, phone_target
+from core.sample.examples import astronaut_face
+from core.sample.talker import SyntheticTalker, controls_to_shape, head_motion, inner_gap
 
 FPS = 100.0
 

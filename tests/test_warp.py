@@ -7,8 +7,8 @@ from hypothesis import given, settings, strategies as st
 from scipy.spatial import Delaunay
 from skimage.transform import PiecewiseAffineTransform, warp as sk_warp
 
-from core.warp import (DegenerateMeshError, PiecewiseAffineWarp, triangle_areas, triangulate,
-                       warp_points)
+from core.model.warp import (DegenerateMeshError, PiecewiseAffineWarp, triangle_areas, triangulate,
+                             warp_points)
 
 
 # ----------------------------------------------------------------------------- helpers

@@ -66,11 +66,11 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from .align import Similarity
-from .blas import single_threaded_blas
-from .fit_basis import LUMA, FitLevel, extend_outside, mv, pyramid_images, vm
-from .model import FaceModel
-from .warp import PiecewiseAffineWarp
+from core.shape.procrustes import Similarity
+from core.fitting.blas import single_threaded_blas
+from core.fitting.basis import LUMA, FitLevel, extend_outside, mv, pyramid_images, vm
+from core.model.face_model import FaceModel
+from core.model.warp import PiecewiseAffineWarp
 
 __all__ = ["AAMFitter", "FitResult", "fit_error", "ALGORITHMS"]
 

@@ -29,8 +29,8 @@ from typing import Iterable, Iterator, Optional, Union
 import av
 import numpy as np
 
-from core.atomic import atomic_open
-from core.progress import CancelFn, ProgressFn, Reporter
+from core.media.atomic import atomic_open
+from core.media.progress import CancelFn, ProgressFn, Reporter
 
 __all__ = ["VideoError", "VideoInfo", "probe", "write_video", "read_audio", "write_wav",
            "VideoReader"]

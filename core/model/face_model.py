@@ -20,13 +20,14 @@ from typing import Sequence
 
 import numpy as np
 
-from .align import Similarity, generalised_procrustes, procrustes
-from .landmarks import Scheme
-from .pca import PCA
-from .progress import CancelFn, ProgressFn, Reporter
-from .warp import PiecewiseAffineWarp, triangulate
+from core.shape.procrustes import Similarity, generalised_procrustes, procrustes
+from core.shape.landmarks import Scheme
+from core.model.pca import PCA
+from core.media.progress import CancelFn, ProgressFn, Reporter
+from core.model.model_file import read_model_file, save_model
+from core.model.warp import PiecewiseAffineWarp, triangulate
 
-__all__ = ["ShapeModel", "AppearanceModel", "FaceModel", "ModelError", "check_shapes"]
+__all__ = ["ShapeModel", "AppearanceModel", "FaceModel", "ModelError", "check_shapes", "load_model"]
 
 
 class ModelError(ValueError):
@@ -310,13 +311,20 @@ class FaceModel:
         }
 
     def save(self, path) -> None:
-        from .model_io import save_model
+        """Write the model to ``path`` (:mod:`core.model.model_file`, atomic, no pickle)."""
         save_model(self, path)
 
     @staticmethod
     def load(path) -> "FaceModel":
-        from .model_io import load_model
-        return load_model(path)
+        """Read a model written by :meth:`save`; :class:`ModelFormatError` names the file."""
+        f = read_model_file(path)
+        return FaceModel(ShapeModel(f.shape), AppearanceModel(f.appearance, f.warp), f.reference,
+                         f.triangles, f.scheme, f.metadata)
+
+
+def load_model(path) -> FaceModel:
+    """:meth:`FaceModel.load` as a function."""
+    return FaceModel.load(path)
 
 
 def _rgb(image: np.ndarray) -> np.ndarray:

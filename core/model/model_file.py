@@ -11,17 +11,19 @@ from __future__ import annotations
 import io
 import json
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .align import Similarity
-from .atomic import atomic_write_bytes
-from .landmarks import Scheme, SchemeError
-from .pca import PCA
-from .warp import PiecewiseAffineWarp
+from core.shape.procrustes import Similarity
+from core.media.atomic import atomic_write_bytes
+from core.shape.landmarks import Scheme, SchemeError
+from core.model.pca import PCA
+from core.model.warp import PiecewiseAffineWarp
 
-__all__ = ["save_model", "load_model", "ModelFormatError", "FORMAT", "FORMAT_VERSION"]
+__all__ = ["save_model", "read_model_file", "ModelFile", "ModelFormatError", "FORMAT",
+           "FORMAT_VERSION"]
 
 FORMAT = "talking-face-workbench face model"
 FORMAT_VERSION = 1
@@ -43,7 +45,7 @@ def _pca_arrays(prefix: str, pca: PCA) -> dict:
 
 
 def save_model(model, path) -> None:
-    """Write ``model`` (a FaceModel) to ``path`` atomically."""
+    """Write ``model`` (a :class:`core.model.face_model.FaceModel`) to ``path`` atomically."""
     arrays = {
         "format": np.str_(FORMAT), "format_version": np.int64(FORMAT_VERSION),
         "metadata": np.str_(json.dumps(model.metadata)),
@@ -67,10 +69,23 @@ def _pca(z, prefix: str) -> PCA:
                n_samples=int(z[f"{prefix}_n_samples"]))
 
 
-def load_model(path):
-    """Read a FaceModel written by :func:`save_model`; errors name the file and the problem."""
-    from .model import AppearanceModel, FaceModel, ShapeModel
+@dataclass(frozen=True)
+class ModelFile:
+    """The parts of a model file, read and checked by :func:`read_model_file`; a
+    :class:`core.model.face_model.FaceModel` is built from them."""
 
+    shape: PCA
+    appearance: PCA
+    warp: PiecewiseAffineWarp
+    reference: Similarity
+    triangles: np.ndarray
+    scheme: Scheme | None
+    metadata: dict
+
+
+def read_model_file(path) -> ModelFile:
+    """Read the parts of a model written by :func:`save_model`; errors name the file and the
+    problem."""
     path = Path(path)
     if not path.exists():
         raise ModelFormatError(path, "no such model file")
@@ -91,20 +106,20 @@ def load_model(path):
         metadata = json.loads(str(z["metadata"]))
         scheme_text = str(z["scheme"])
         scheme = Scheme.from_dict(json.loads(scheme_text), str(path)) if scheme_text else None
-        shape = ShapeModel(_pca(z, "shape"))
+        shape = _pca(z, "shape")
         ref_pts = np.asarray(z["reference_points"], float)
         tris = np.asarray(z["triangles"], np.int64)
         size = tuple(int(v) for v in z["reference_size"])
         warp = PiecewiseAffineWarp(ref_pts, tris, size)
-        app = AppearanceModel(_pca(z, "appearance"), warp)
+        app = _pca(z, "appearance")
         reference = Similarity.from_params(z["reference"])
     except KeyError as exc:
         raise ModelFormatError(path, f"missing entry {exc}") from None
     except (json.JSONDecodeError, SchemeError, TypeError, ValueError) as exc:
         raise ModelFormatError(path, f"corrupt model: {exc}") from None
-    if app.pca.dim != warp.n_pixels * 3:
-        raise ModelFormatError(path, f"appearance has {app.pca.dim} values but the reference "
+    if app.dim != warp.n_pixels * 3:
+        raise ModelFormatError(path, f"appearance has {app.dim} values but the reference "
                                      f"frame has {warp.n_pixels} RGB pixels")
-    if shape.n_points != len(ref_pts):
+    if shape.dim != 2 * len(ref_pts):
         raise ModelFormatError(path, "shape model and reference frame disagree on point count")
-    return FaceModel(shape, app, reference, tris, scheme, metadata)
+    return ModelFile(shape, app, warp, reference, tris, scheme, metadata)

@@ -28,8 +28,8 @@ from typing import Sequence
 
 import numpy as np
 
-from .alignment import Segment
-from .phones import PHONES, SILENCE
+from core.speech.alignment import Segment
+from core.speech.phones import PHONES, SILENCE
 
 __all__ = ["CONTROLS", "NEUTRAL", "TARGETS", "Style", "controls_at", "phone_target",
            "dominance", "rate_scale"]

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .alignment import read_textgrid
-from .articulation import CONTROLS
-from .phones import IPA
+from core.speech.alignment_files import read_textgrid
+from core.sample.articulation import CONTROLS
+from core.speech.phones import IPA
 
 __all__ = ["CATEGORIES", "contact_sheet"]
 
@@ -46,7 +46,7 @@ def contact_sheet(project: str | Path, out_png: str | Path, tile=(240, 200)) -> 
     """
     from PIL import Image, ImageDraw
 
-    from .export import VideoReader
+    from core.media.video import VideoReader
 
     project = Path(project)
     manifest = json.loads((project / "project.json").read_text(encoding="utf-8"))

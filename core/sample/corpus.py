@@ -31,15 +31,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .alignment import Alignment, write_lab, write_textgrid
-from .articulation import CONTROLS, Style, controls_at
-from .atomic import atomic_write_text
-from .examples import astronaut_face
-from .festival import read_words, synthesize_many
-from .formats import write_pts
-from .progress import CancelFn, ProgressFn, Reporter
-from .sentences import load_sentences
-from .talker import SyntheticTalker, head_motion
+from core.speech.alignment import Alignment
+from core.speech.alignment_files import write_lab, write_textgrid
+from core.sample.articulation import CONTROLS, Style, controls_at
+from core.media.atomic import atomic_write_text
+from core.sample.examples import astronaut_face
+from core.speech.alignment_files import read_words
+from core.speech.festival import synthesize_many
+from core.shape.formats import write_pts
+from core.media.progress import CancelFn, ProgressFn, Reporter
+from core.speech.sentences import load_sentences
+from core.sample.talker import SyntheticTalker, head_motion
 
 __all__ = ["build_sample", "SampleError", "carphone_path", "LAYOUT", "FPS", "FRAME_SIZE"]
 
@@ -48,7 +50,7 @@ FRAME_SIZE = (256, 256)
 FORMAT = "talking-face-workbench sample project"
 LAYOUT = __doc__
 #: iBUG-68 landmarks placed by hand on frames of the carphone clip (0-based frame in the name)
-CARPHONE_PTS = Path(__file__).resolve().parents[1] / "sample_data" / "carphone"
+CARPHONE_PTS = Path(__file__).resolve().parents[2] / "sample_data" / "carphone"
 
 
 class SampleError(RuntimeError):
@@ -80,8 +82,8 @@ class _Job:
 
 def _render_sentence(job: _Job) -> dict:
     """Worker: controls -> frames -> mp4 + truth. Returns per-sentence facts."""
-    from .export import write_video
-    from .festival import read_wav
+    from core.media.video import write_video
+    from core.speech.festival import read_wav
 
     image, lm, _ = astronaut_face()
     talker = _talker_cache(image, lm)
@@ -247,7 +249,7 @@ def build_sample(out_dir: str | Path, seed: int = 0, *, limit: int | None = None
 def _write_annotated(root: Path, talker_dir: Path, picks, rng) -> list[dict]:
     from PIL import Image
 
-    from .export import VideoReader
+    from core.media.video import VideoReader
 
     ann = root / "annotated"
     ann.mkdir()

@@ -13,15 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .align import Similarity
-from .formats import read_pts
-from .landmarks import Scheme, ibug68
-from .talker import controls_to_shape
-from .warp import PiecewiseAffineWarp, triangulate
+from core.shape.procrustes import Similarity
+from core.shape.formats import read_pts
+from core.shape.landmarks import Scheme, ibug68
+from core.sample.talker import controls_to_shape
+from core.model.warp import PiecewiseAffineWarp, triangulate
 
 __all__ = ["REPO_ROOT", "ASTRONAUT_PTS", "astronaut_face", "perturbed_set"]
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
+REPO_ROOT = Path(__file__).resolve().parents[2]
 ASTRONAUT_PTS = REPO_ROOT / "sample_data" / "astronaut" / "astronaut.pts"
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_write_text
+from core.media.atomic import atomic_write_text
 
 __all__ = ["LANDMARK_EXTENSIONS", "LandmarkFormatError", "LandmarkGroup", "check_point_count",
            "read_csv", "read_landmarks", "read_ljson", "read_pts",

@@ -21,7 +21,7 @@ from typing import Iterable
 
 import numpy as np
 
-from .atomic import atomic_write_text
+from core.media.atomic import atomic_write_text
 
 __all__ = ["Contour", "Scheme", "SchemeError", "ibug68", "mouth38", "get_scheme",
            "load_scheme", "BUILTIN_SCHEMES", "scheme_for_point_count"]

@@ -31,13 +31,13 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from core.alignment import Segment, Word
-from core.phones import SILENCE, UnknownPhoneError, normalise
+from core.speech.alignment import Segment
+from core.speech.alignment_files import read_segs
+from core.speech.phones import SILENCE, UnknownPhoneError
 
 __all__ = [
-    "FestivalError", "FestivalNotFoundError", "SegsFormatError", "Segment", "Word", "INSTALL_HINT",
-    "read_segs", "read_words", "read_wav", "scheme_string", "synthesize", "synthesize_many",
-    "festival_available", "check_festival",
+    "FestivalError", "FestivalNotFoundError", "INSTALL_HINT", "read_wav", "scheme_string",
+    "synthesize", "synthesize_many", "festival_available", "check_festival",
 ]
 
 INSTALL_HINT = "apt-get install festival festvox-kallpc16k festlex-cmu"
@@ -57,84 +57,11 @@ class FestivalNotFoundError(FestivalError):
         super().__init__(f"{what}; install it with: {INSTALL_HINT}")
 
 
-class SegsFormatError(FestivalError, ValueError):
-    """A malformed Festival ``.segs`` file; ``path`` and ``line`` say where."""
-
-    def __init__(self, path: str | os.PathLike, line: int | None, problem: str) -> None:
-        self.path = os.fspath(path)
-        self.line = line
-        where = f"{self.path}, line {line}" if line is not None else self.path
-        super().__init__(f"malformed .segs file {where}: {problem}")
-
-
 # ----------------------------------------------------------------------------- file formats
 _WORDS_SCM = ('(let ((wf (fopen "{0}" "w"))) (mapcar (lambda (w) (format wf "%f %f %s\\n" '
               '(item.feat w "R:SylStructure.daughter1.daughter1.segment_start") '
               '(item.feat w "R:SylStructure.daughtern.daughtern.segment_end") (item.name w))) '
               "(utt.relation.items utt 'Word)) (fclose wf))")
-
-
-def read_words(path: str | os.PathLike) -> list[Word]:
-    """Word timings written by :func:`synthesize_many`: ``start end word`` per line (seconds)."""
-    words = []
-    for n, line in enumerate(Path(path).read_text(encoding="utf-8").splitlines(), 1):
-        parts = line.split(None, 2)
-        if not parts:
-            continue
-        try:
-            words.append(Word(float(parts[0]), float(parts[1]), parts[2].strip()))
-        except (ValueError, IndexError):
-            raise SegsFormatError(path, n, f"expected 'start end word', got {line!r}") from None
-    return words
-
-
-def read_segs(path: str | os.PathLike) -> list[Segment]:
-    """Parse a Festival ``.segs`` file (header up to a ``#`` line, then ``end_time 100 phone``).
-
-    Returns
-    -------
-    list of Segment
-        Times exactly as in the file (each segment starts where the previous one ended, the
-        first at 0); phones normalised, raw labels kept in ``label``.
-
-    Raises
-    ------
-    SegsFormatError
-        No ``#`` line, not three fields, a bad number or a decreasing time (names file, line).
-    core.phones.UnknownPhoneError
-        A label that does not normalise (``path`` and ``line`` set).
-    """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except OSError as exc:
-        raise FestivalError(f"cannot read {path}: {exc}") from exc
-    lines = text.splitlines()
-    try:
-        body_start = next(i for i, ln in enumerate(lines) if ln.strip() == "#") + 1
-    except StopIteration:
-        raise SegsFormatError(path, None, "no header terminator line '#'") from None
-    segments: list[Segment] = []
-    prev_end = 0.0
-    for lineno, raw in enumerate(lines[body_start:], start=body_start + 1):
-        if not raw.strip():
-            continue
-        fields = raw.split()
-        if len(fields) != 3:
-            raise SegsFormatError(path, lineno,
-                                  f"expected 'end_time 100 phone', got {raw.strip()!r}")
-        try:
-            end = float(fields[0])
-            int(fields[1])
-        except ValueError:
-            raise SegsFormatError(path, lineno, f"bad number in {raw.strip()!r}") from None
-        if not np.isfinite(end) or end < prev_end:
-            raise SegsFormatError(path, lineno,
-                                  f"end time {fields[0]} is before the previous end {prev_end}")
-        phone = normalise(fields[2], path=path, line=lineno)
-        segments.append(Segment(prev_end, end, phone, fields[2]))
-        prev_end = end
-    return segments
 
 
 def read_wav(path: str | os.PathLike) -> tuple[np.ndarray, int]:

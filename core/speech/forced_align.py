@@ -47,12 +47,12 @@ from typing import Union
 
 import numpy as np
 
-from core.alignment import Alignment, Segment, Word
-from core.phones import SILENCE, UnknownPhoneError, normalise
-from core.sentences import UnknownWordError, cmudict_path, load_cmudict, words_of
+from core.speech.alignment import Alignment, Segment, Word
+from core.speech.phones import SILENCE, UnknownPhoneError, normalise
+from core.speech.sentences import UnknownWordError, cmudict_path, load_cmudict, words_of
 
 __all__ = [
-    "align", "AlignmentFailed", "UnknownWordError", "get_decoder", "SAMPLE_RATE", "FRAME",
+    "align", "AlignmentFailed", "get_decoder", "SAMPLE_RATE", "FRAME",
     "BoundaryReport", "compare_boundaries", "boundary_errors",
 ]
 
@@ -85,7 +85,7 @@ def get_decoder():
 def _load_audio(audio: AudioInput, rate: int | None) -> tuple[np.ndarray, int]:
     """Mono float samples in [-1, 1] and their rate from a wav path or an array."""
     if isinstance(audio, (str, os.PathLike)):
-        from core.festival import read_wav
+        from core.speech.festival import read_wav
 
         if rate is not None:
             raise ValueError("rate= is only for sample arrays; a wav file carries its own rate")

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Literal, Union
 
-from core.phones import PHONES, SILENCE, normalise
+from core.speech.phones import PHONES, SILENCE, normalise
 
 __all__ = [
     "Sentence", "UnknownWordError", "TRAIN_COUNT", "DEFAULT_PATH", "load_sentences",
@@ -27,7 +27,7 @@ __all__ = [
 ]
 
 TRAIN_COUNT = 50
-DEFAULT_PATH = Path(__file__).resolve().parents[1] / "sample_data" / "sentences.txt"
+DEFAULT_PATH = Path(__file__).resolve().parents[2] / "sample_data" / "sentences.txt"
 _WORD_RE = re.compile(r"[A-Za-z0-9]+(?:'[A-Za-z]+)*")
 
 

@@ -22,8 +22,8 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from .progress import CancelFn, ProgressFn, Reporter
-from .store_import import StoreError
+from core.media.progress import CancelFn, ProgressFn, Reporter
+from core.store.records import StoreError
 
 __all__ = ["CheckReport", "check_project", "PRUNE_MIN_AGE_S"]
 

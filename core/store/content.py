@@ -1,125 +1,40 @@
 """Project store, second half: what enters a project (media files, arrays, models, tracks,
-codebooks, alignments, the sample folder), mixed into :class:`core.store.Project`.
+codebooks, alignments, the sample folder), mixed into :class:`core.store.project.Project`.
 
-Use it through :mod:`core.store` (``Project``, ``StoreError``, the row classes are re-exported
-there). This module is the lower layer: it never imports :mod:`core.store` at import time.
+Use it through :mod:`core.store` (``Project``, ``StoreError``, the row classes). This module is
+the lower layer: it never imports :mod:`core.store.project`.
 
 Arrays: ``put_arrays(**arrays)`` writes ``arrays/<hash>.npz`` (a plain uncompressed ``.npz``,
 atomic, skipped if the file exists) where ``hash`` = :func:`arrays_hash` of the content, so
 equal content is stored once whatever the zip timestamps. Models are stored the same way (the
 model file's arrays), so ``arrays/<file_hash>.npz`` is itself a loadable model file.
 
-The sample (:func:`core.sample.build_sample`): media are *referenced, never copied*. When the
-project lives in the sample folder (:meth:`ProjectContent.create_from_sample`, the GUI's way)
-the paths are relative (``talker/s001.mp4``), so the folder can be moved as a whole; from a
-project elsewhere they are absolute.
+The sample folder is imported by :mod:`core.store.sample_import`.
 """
 from __future__ import annotations
 
-import hashlib
 import io
 import json
 import os
 import tempfile
 import time
 import zipfile
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 import numpy as np
 
-from .alignment import Alignment, Segment, Word
-from .atomic import atomic_write_bytes
+from core.speech.alignment import Alignment, Segment, Word
+from core.media.atomic import atomic_write_bytes
+from core.store.records import (CodebookRow, ImportSummary, Media, ModelRow, StoreError, TrackRow,
+                                arrays_hash)
 
 if TYPE_CHECKING:
-    from .model import FaceModel
-    from .store import Project
+    from core.model.face_model import FaceModel
 
-__all__ = ["StoreError", "Media", "ModelRow", "TrackRow", "CodebookRow", "ImportSummary",
-           "ProjectContent", "arrays_hash"]
+__all__ = ["ProjectContent"]
 
 _READERS_KEPT = 4  # open VideoReaders kept per project
-
-
-class StoreError(RuntimeError):
-    """A project cannot be created, opened or changed; the message names the path and problem."""
-
-
-@dataclass(frozen=True)
-class Media:
-    """A video or image folder: ``path`` as stored (relative to the project, or absolute),
-    ``fps`` frames/s (None for images), ``width``/``height`` pixels, ``added`` Unix seconds,
-    ``attributes`` JSON metadata (the sample's ``split``: 'train' / 'test')."""
-
-    id: int
-    name: str
-    kind: str
-    path: str
-    n_frames: int
-    fps: float | None
-    width: int | None
-    height: int | None
-    added: float
-    attributes: dict = field(default_factory=dict, compare=False)
-
-
-@dataclass(frozen=True)
-class ModelRow:
-    """A stored face model; its ``.npz`` is ``arrays/<file_hash>.npz``."""
-
-    id: int
-    name: str
-    file_hash: str
-    created: float
-    metadata: dict = field(default_factory=dict, compare=False)
-
-
-@dataclass(frozen=True)
-class TrackRow:
-    """A tracking run of a model over a media; its arrays are under ``arrays_hash``."""
-
-    id: int
-    media_id: int
-    model_id: int | None
-    created: float
-    settings: dict
-    arrays_hash: str
-
-
-@dataclass(frozen=True)
-class CodebookRow:
-    """A stored codebook; its arrays are under ``arrays_hash``."""
-
-    id: int
-    name: str
-    arrays_hash: str
-    settings: dict
-    created: float
-
-
-@dataclass(frozen=True)
-class ImportSummary:
-    """What :meth:`ProjectContent.import_sample` added (``seconds``: wall time)."""
-
-    media: int
-    alignments: int
-    user_landmarks: int
-    truth_frames: int
-    seconds: float
-
-
-def arrays_hash(arrays: Mapping[str, Any]) -> str:
-    """SHA-256 (64 hex) of named arrays: each name, dtype, shape and bytes, in name order."""
-    h = hashlib.sha256(b"talking-face-workbench arrays v1\0")
-    for name in sorted(arrays):
-        a = np.asarray(arrays[name])
-        if a.dtype.hasobject:
-            raise StoreError(f"array {name!r} holds Python objects: only numeric or text arrays")
-        a = a if a.flags.c_contiguous else a.copy(order="C")
-        h.update(f"{name}\0{a.dtype.str}\0{a.shape}\0".encode())
-        h.update(a.data if a.size else b"")
-    return h.hexdigest()
 
 
 def _media_row(r) -> Media:
@@ -160,7 +75,7 @@ class ProjectContent:
     def add_video(self, path: str | os.PathLike, name: str | None = None, *,
                   attributes: dict | None = None) -> Media:
         """Add a video file (probed: frame count, fps, size); ``name`` defaults to its stem."""
-        from .export import VideoError, probe
+        from core.media.video import VideoError, probe
         p = Path(path).resolve()
         try:
             info = probe(p)
@@ -173,7 +88,7 @@ class ProjectContent:
     def add_image_folder(self, path: str | os.PathLike, name: str | None = None, *,
                          attributes: dict | None = None) -> Media:
         """Add a folder of images as frames in file-name order (size read from the first)."""
-        from .dataset import IMAGE_EXTENSIONS, DatasetError, read_image
+        from core.shape.dataset import IMAGE_EXTENSIONS, DatasetError, read_image
         p = Path(path).resolve()
         files = sorted(f.name for f in p.iterdir()
                        if f.suffix.lower() in IMAGE_EXTENSIONS) if p.is_dir() else []
@@ -224,8 +139,8 @@ class ProjectContent:
 
     def read_frame(self, media: str | int | Media, i: int) -> np.ndarray:
         """Frame ``i`` as (H, W, 3) uint8 RGB; the last few videos used stay open."""
-        from .dataset import DatasetError, read_image
-        from .export import VideoError, VideoReader
+        from core.shape.dataset import DatasetError, read_image
+        from core.media.video import VideoError, VideoReader
         m = media if isinstance(media, Media) else self.get_media(media)
         if not 0 <= int(i) < m.n_frames:
             raise StoreError(f"{self.directory}: media {m.name!r} has no frame {i} "
@@ -288,7 +203,8 @@ class ProjectContent:
     def add_model(self, model: Any, name: str, *, metadata: dict | None = None) -> ModelRow:
         """Store a FaceModel, or a model ``.npz`` path (checked by loading it), as ``name``.
         ``metadata`` defaults to the model's own."""
-        from .model_io import ModelFormatError, load_model, save_model
+        from core.model.model_file import ModelFormatError, save_model
+        from core.model.face_model import load_model
         if self._q("SELECT 1 FROM models WHERE name = ?", (name,)):
             raise StoreError(f"{self.directory}: a model named {name!r} already exists")
         tmp = None
@@ -327,7 +243,8 @@ class ProjectContent:
 
     def load_model(self, row: ModelRow | str | int) -> FaceModel:
         """The :class:`core.model.FaceModel` of a stored model."""
-        from .model_io import ModelFormatError, load_model
+        from core.model.model_file import ModelFormatError
+        from core.model.face_model import load_model
         row = row if isinstance(row, ModelRow) else self.get_model(row)
         try:
             return load_model(self._array_file(row.file_hash))
@@ -401,67 +318,18 @@ class ProjectContent:
 
     # ------------------------------------------------------------------------ sample
     def import_sample(self, directory: str | os.PathLike) -> ImportSummary:
-        """Import a sample folder written by :func:`core.sample.build_sample`, in one
-        transaction (all or nothing). From its ``project.json``: each talker sentence becomes a
-        video media named by its id (``s001``) with attributes ``split``, ``text``, ``index``,
-        ``source``; its TextGrid the alignment; its ``*.truth.npz`` ``landmarks`` (n, 68, 2)
-        the ``truth`` kind of every frame; the ``annotated`` frames' ``.pts`` user landmarks
-        (provenance ``manual``); the carphone clip the video media ``carphone``. Media are
-        referenced in place (module docstring)."""
-        from .alignment import read_textgrid
-        from .formats import read_pts
-        t0 = time.perf_counter()
-        root = Path(directory).resolve()
-        manifest = _read_manifest(root)
-        scheme = manifest.get("scheme", "ibug68")
-        n_media = n_al = n_user = n_truth = 0
-        try:
-            with self._tx():
-                for src in manifest["sources"]:
-                    if src.get("kind") == "video":
-                        self.add_video(root / src["video"], src["name"],
-                                       attributes={"source": src["name"]})
-                        n_media += 1
-                        for a in src.get("annotated", []):  # placed by hand on the real clip
-                            self.set_landmarks(src["name"], int(a["frame"]),
-                                               read_pts(root / a["points"]), provenance="manual",
-                                               scheme=scheme, source=a["points"])
-                            n_user += 1
-                        continue
-                    for s in src.get("sentences", []):
-                        m = self.add_video(root / s["video"], s["id"], attributes={
-                            "source": src["name"], "split": s["split"], "text": s["text"],
-                            "index": s["index"]})
-                        n_media += 1
-                        self.set_alignment(m.id, read_textgrid(root / s["textgrid"]), s["textgrid"])
-                        n_al += 1
-                        with np.load(root / s["truth"], allow_pickle=False) as z:
-                            truth = z["landmarks"]
-                        if truth.ndim != 3 or truth.shape[0] > m.n_frames:
-                            raise StoreError(f"{root / s['truth']}: landmarks of shape "
-                                             f"{truth.shape} do not fit {m.n_frames} frames")
-                        n_truth += self.set_many_landmarks(
-                            ((m.id, i, p) for i, p in enumerate(truth)),
-                            provenance="ground_truth", scheme=scheme, source=s["truth"])
-                for a in manifest.get("annotated", []):
-                    self.set_landmarks(a["sentence"], int(a["frame"]), read_pts(root / a["points"]),
-                                       provenance=a.get("provenance", "manual"), scheme=scheme,
-                                       source=a["points"])
-                    n_user += 1
-                self.set_meta("sample", json.dumps({"folder": self._stored_path(root),
-                                                    "seed": manifest.get("seed"),
-                                                    "imported": time.time()}))
-        except (KeyError, TypeError, ValueError, OSError) as exc:  # format errors: ValueError
-            raise StoreError(f"{root}: cannot import the sample project "
-                             f"({type(exc).__name__}: {exc}); nothing was imported") from None
-        return ImportSummary(n_media, n_al, n_user, n_truth, round(time.perf_counter() - t0, 3))
+        """Import a sample folder, in one transaction (all or nothing):
+        :func:`core.store.sample_import.import_sample`."""
+        from core.store.sample_import import import_sample
+        return import_sample(self, directory)
 
     @classmethod
-    def create_from_sample(cls, sample_dir: str | os.PathLike) -> Project:
+    def create_from_sample(cls, sample_dir: str | os.PathLike) -> "ProjectContent":
         """The project ``sample_dir/project.sqlite`` over a sample folder, created and imported
         on the first call (media referenced relative to it); later calls just open it."""
         root = Path(sample_dir).resolve()
-        _read_manifest(root)
+        from core.store.sample_import import read_manifest
+        read_manifest(root)
         project = cls.open(root) if cls.is_project(root) else cls._create_in(root)
         try:
             if project.get_meta("sample") is None:
@@ -470,20 +338,3 @@ class ProjectContent:
             project.close()
             raise
         return project
-
-
-def _read_manifest(root: Path) -> dict:
-    from .sample import FORMAT
-    path = root / "project.json"
-    try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise StoreError(f"{root}: not a sample project (no project.json)") from None
-    except (OSError, ValueError) as exc:
-        raise StoreError(f"{path}: unreadable sample manifest ({exc})") from None
-    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
-        raise StoreError(f"{path}: not a {FORMAT} manifest")
-    if int(manifest.get("version", 0)) > 1:
-        raise StoreError(f"{path}: sample version {manifest['version']} is newer than this "
-                         "program reads (1)")
-    return manifest

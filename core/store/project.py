@@ -40,12 +40,11 @@ from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
 
-from .store_import import (CodebookRow, ImportSummary, Media, ModelRow, ProjectContent,
-                           StoreError, TrackRow, arrays_hash)
+from core.store.records import Media, StoreError
+from core.store.content import ProjectContent
 
-__all__ = ["Project", "StoreError", "Media", "LandmarkSet", "ModelRow", "TrackRow", "CodebookRow",
-           "ImportSummary", "SCHEMA_VERSION", "MIGRATIONS", "OCCLUDED", "FIXED", "DB_NAME",
-           "ARRAYS_DIR", "KINDS", "PROVENANCE_KIND", "arrays_hash", "BUSY_TIMEOUT_S", "CHUNK"]
+__all__ = ["Project", "LandmarkSet", "SCHEMA_VERSION", "MIGRATIONS", "OCCLUDED", "FIXED",
+           "DB_NAME", "ARRAYS_DIR", "KINDS", "PROVENANCE_KIND", "BUSY_TIMEOUT_S", "CHUNK"]
 
 SCHEMA_VERSION = 1
 DB_NAME, ARRAYS_DIR = "project.sqlite", "arrays"
@@ -131,7 +130,7 @@ assert len(MIGRATIONS) == SCHEMA_VERSION
 
 @lru_cache(maxsize=64)
 def _scheme_points(scheme: str) -> int:
-    from .landmarks import SchemeError, get_scheme
+    from core.shape.landmarks import SchemeError, get_scheme
     try:
         return get_scheme(scheme).n_points
     except (SchemeError, OSError, ValueError) as exc:

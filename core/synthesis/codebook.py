@@ -58,11 +58,12 @@ from typing import Callable
 
 import numpy as np
 
-from .alignment import Alignment, Segment, Word, read_textgrid
-from .atomic import atomic_write_bytes
-from .phones import IPA, PHONES, SILENCE, normalise
-from .progress import CancelFn, ProgressFn, Reporter
-from .trajectory import Trajectory
+from core.speech.alignment import Alignment, Segment, Word
+from core.speech.alignment_files import read_textgrid
+from core.media.atomic import atomic_write_bytes
+from core.speech.phones import IPA, PHONES, SILENCE, normalise
+from core.media.progress import CancelFn, ProgressFn, Reporter
+from core.synthesis.trajectory import Trajectory
 
 __all__ = ["Codebook", "CodebookError", "Observations", "build_codebook", "truth_landmarks",
            "parameter_weights", "observation_areas", "context_weights", "eq3_distances",
@@ -319,8 +320,8 @@ def _sha256(path: Path) -> str:
 
 def _model(project: Path, rep: Reporter):
     """``PROJECT/model.npz``, or one trained on ``PROJECT/annotated`` and saved there."""
-    from .dataset import load_annotated_folder
-    from .model import FaceModel
+    from core.shape.dataset import load_annotated_folder
+    from core.model.face_model import FaceModel
 
     path = project / "model.npz"
     if path.exists():
@@ -343,7 +344,7 @@ def _project_sentence(model, project: Path, entry: dict, landmarks_source: Landm
 
     ``n`` is the smaller of the video's and the landmarks' frame counts.
     """
-    from .export import VideoReader
+    from core.media.video import VideoReader
 
     lm, scheme = np.asarray(landmarks_source(project, entry), dtype=float), model.scheme
     if lm.shape[1] != model.n_points:

@@ -56,8 +56,8 @@ from typing import Sequence
 import numpy as np
 from scipy.signal import butter, filtfilt
 
-from .progress import CancelFn, ProgressFn, Reporter
-from .synth import resolve_phone, smooth_trajectory, synthesize_parameters
+from core.media.progress import CancelFn, ProgressFn, Reporter
+from core.synthesis.unit_selection import resolve_phone, smooth_trajectory, synthesize_parameters
 
 __all__ = ["EvaluationError", "Evaluation", "evaluate", "evaluate_project", "score",
            "random_baseline", "viseme_baseline", "dominance_baseline", "dtw_cost",
@@ -198,7 +198,7 @@ def viseme_baseline(codebook, segments, fps: float = 25.0) -> np.ndarray:
 def dominance_baseline(codebook, segments, fps: float = 25.0, alpha: dict | None = None,
                        theta: tuple[float, float] = DOMINANCE_THETA) -> np.ndarray:
     """(n, K) raw: Cohen-Massaro dominance-weighted targets (see the module docstring)."""
-    from .phones import viseme_of
+    from core.speech.phones import viseme_of
 
     alpha = DOMINANCE_ALPHA if alpha is None else alpha
     c, T, used = _targets(codebook, segments)
@@ -250,7 +250,7 @@ class Evaluation:
 
 
 def _segments_of(codebook, sid: str, project: Path | None, entry: dict | None):
-    from .alignment import read_textgrid
+    from core.speech.alignment_files import read_textgrid
 
     if project is not None and entry is not None and entry.get("textgrid"):
         path = project / entry["textgrid"]
@@ -335,8 +335,8 @@ def evaluate(codebook, model, *, project_dir=None, n_values: Sequence[int] = (1,
 
 def evaluate_project(project_dir, **kwargs) -> Evaluation:
     """:func:`evaluate` on ``PROJECT/codebook.npz`` and ``PROJECT/model.npz``."""
-    from .codebook import Codebook
-    from .model import FaceModel
+    from core.synthesis.codebook import Codebook
+    from core.model.face_model import FaceModel
 
     project = Path(project_dir)
     for f in ("codebook.npz", "model.npz"):

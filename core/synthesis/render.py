@@ -23,9 +23,9 @@ from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
-from .align import Similarity
-from .atomic import atomic_open
-from .progress import CancelFn, ProgressFn, Reporter
+from core.shape.procrustes import Similarity
+from core.media.atomic import atomic_open
+from core.media.progress import CancelFn, ProgressFn, Reporter
 
 __all__ = ["RenderError", "pose_track", "render_frames", "render_video", "write_png_frames",
            "write_trajectory_csv", "background_frames", "utterance_phones", "make_video",
@@ -51,7 +51,7 @@ def pose_track(pose, n: int) -> np.ndarray:
 def background_frames(background, n: int) -> Iterator[np.ndarray]:
     """``n`` background frames (uint8 RGB) from a VideoReader, a path, an image or a sequence;
     the last one is held when the source is shorter."""
-    from .export import VideoReader
+    from core.media.video import VideoReader
 
     if isinstance(background, (str, os.PathLike)):
         with VideoReader(background) as reader:
@@ -81,7 +81,7 @@ def background_frames(background, n: int) -> Iterator[np.ndarray]:
 
 def _extent(model, params: np.ndarray, n_shape: int, poses: np.ndarray) -> tuple[int, int]:
     """(H, W), even, covering the landmarks of every frame plus a margin of 3 px."""
-    from .evaluate import landmark_track
+    from core.synthesis.evaluate import landmark_track
 
     lm = landmark_track(model, params[:, :n_shape], poses)
     hi = np.nanmax(lm.reshape(-1, 2), axis=0) if lm.size else np.zeros(2)
@@ -118,8 +118,8 @@ def render_frames(model, params: np.ndarray, *, n_shape: int | None = None, pose
     bgs = background_frames(background, n) if background is not None else None
     if bgs is None and size is None:
         size = _extent(model, params, k, poses)
-    from .evaluate import landmark_track
-    from .model import _rgb
+    from core.synthesis.evaluate import landmark_track
+    from core.model.face_model import _rgb
 
     pca, warp = model.appearance.pca, model.appearance.warp
     for c0 in range(0, n, _CHUNK):  # model.render, with Eq. 1-2 evaluated a chunk at a time
@@ -155,7 +155,7 @@ def render_video(model, result, out_mp4, *, audio=None, pose=None, background=No
 
     Returns the written file's :class:`core.export.VideoInfo`.
     """
-    from .export import write_video
+    from core.media.video import write_video
 
     audio_rate = None
     if isinstance(audio, tuple):
@@ -213,19 +213,19 @@ def utterance_phones(*, text: str | None = None, phones=None, audio=None,
     if sum(x is not None for x in (text, phones, transcript)) != 1:
         raise RenderError("give exactly one of text, phones, or audio with a transcript")
     if text is not None:
-        from .festival import synthesize
+        from core.speech.festival import synthesize
 
         if audio is not None:
             raise RenderError("audio goes with a transcript or a phone file, not with text")
         wav = Path(workdir) / "speech.wav"
         return list(synthesize(text, wav)), wav, "festival"
     if phones is not None:
-        from .alignment import read_alignment
+        from core.speech.alignment_files import read_alignment
 
         return list(read_alignment(phones).phones), audio, "phone file"
     if audio is None:
         raise RenderError("a transcript needs the audio it transcribes")
-    from .forced_align import align
+    from core.speech.forced_align import align
 
     return list(align(audio, transcript).phones), audio, "forced alignment"
 
@@ -234,8 +234,8 @@ def open_background(path):
     """A background for :func:`render_frames` from a file: an image (``.png``, ``.jpg``, ...)
     as one (H, W, 3) uint8 frame, else a video (checked readable here, read when rendering).
     :class:`RenderError` naming the file if it is neither."""
-    from .dataset import DatasetError, read_image
-    from .export import VideoError, probe
+    from core.shape.dataset import DatasetError, read_image
+    from core.media.video import VideoError, probe
 
     p = Path(path)
     if not p.is_file():
@@ -268,9 +268,9 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
     import tempfile
     import time
 
-    from .codebook import Codebook
-    from .model import FaceModel
-    from .synth import synthesize_parameters
+    from core.synthesis.codebook import Codebook
+    from core.model.face_model import FaceModel
+    from core.synthesis.unit_selection import synthesize_parameters
 
     project, rep = Path(project_dir), Reporter(progress, cancel)
     for f in ("codebook.npz", "model.npz"):

@@ -57,8 +57,8 @@ from typing import NamedTuple, Sequence
 import numpy as np
 from scipy.interpolate import make_smoothing_spline
 
-from .alignment import Alignment, Segment
-from .phones import PHONES, SILENCE, VISEMES, normalise, viseme_of
+from core.speech.alignment import Alignment, Segment
+from core.speech.phones import PHONES, SILENCE, VISEMES, normalise, viseme_of
 
 __all__ = ["SynthError", "Example", "Choice", "SynthResult", "synthesize_parameters",
            "context_similarity", "smooth_trajectory", "gcv_lambda",

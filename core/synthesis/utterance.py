@@ -61,7 +61,7 @@ def reweight_codebook(codebook, gamma: float):
 
 
 def _check_words(text: str) -> None:
-    from core.sentences import load_cmudict, words_of
+    from core.speech.sentences import load_cmudict, words_of
 
     table = load_cmudict()
     unknown = list(dict.fromkeys(w for w in words_of(text) if w not in table))
@@ -83,9 +83,9 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int = 3, contex
     ``codebook`` the loaded codebook (``gamma`` re-weights it, :func:`reweight_codebook`);
     ``size`` (H, W) of the frames (None: the landmarks' extent); files go to ``workdir``.
     """
-    from core.progress import Reporter
-    from core.render import render_frames, utterance_phones
-    from core.synth import SynthError, synthesize_parameters
+    from core.media.progress import Reporter
+    from core.synthesis.render import render_frames, utterance_phones
+    from core.synthesis.unit_selection import SynthError, synthesize_parameters
 
     rep = Reporter(progress, cancel)
     workdir = Path(workdir or tempfile.mkdtemp(prefix="tfw-utt-"))
@@ -122,7 +122,7 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int = 3, contex
                                                workdir=workdir)
         label = transcript
     elif mode == "heldout":
-        from core.export import VideoError, read_audio, write_wav
+        from core.media.video import VideoError, read_audio, write_wav
 
         sid, video = request.get("sentence"), request.get("video")
         if not sid or sid not in codebook.alignments:
@@ -152,7 +152,7 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int = 3, contex
     if sid:
         utt.original = np.asarray(codebook.trajectories[sid](res.times))
         if video:
-            from core.export import VideoReader
+            from core.media.video import VideoReader
 
             sub = rep.sub(end, 1.0)
             with VideoReader(video) as reader:

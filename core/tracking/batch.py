@@ -37,16 +37,16 @@ from typing import Mapping
 
 import numpy as np
 
-from .fit import AAMFitter
-from .model import FaceModel
-from .progress import CancelFn, Cancelled, ProgressFn, Reporter
-from .track import (CHECKS, FAILED, FLAG_NAMES, Thresholds, Tracker, TrackSettings,
-                    mean_pose_start)
-from .dataset import media_source
-from .track_learn import _annotated_rows, learn_thresholds, model_sources
+from core.fitting.fitter import AAMFitter
+from core.model.face_model import FaceModel
+from core.media.progress import CancelFn, Cancelled, ProgressFn, Reporter
+from core.tracking.tracker import (CHECKS, FAILED, FLAG_NAMES, Thresholds, Tracker, TrackSettings,
+                                   mean_pose_start)
+from core.shape.dataset import media_source
+from core.tracking.learn import _annotated_rows, learn_thresholds, model_sources
 
-__all__ = ["learn_thresholds", "track_media", "track_range", "TrackSummary", "load_track",
-           "run_batch", "run_chunk", "plan_chunks", "coverage", "model_sources", "TrackError"]
+__all__ = ["track_media", "track_range", "TrackSummary", "load_track", "run_batch", "run_chunk",
+           "plan_chunks", "coverage", "TrackError"]
 
 
 class TrackError(ValueError):
@@ -148,7 +148,7 @@ def track_range(project, tracker: Tracker, model_row, media, start: int = 0,
                 cancel: CancelFn | None = None) -> TrackSummary:
     """Track frames ``[start, stop)`` of ``media`` chunk by chunk, storing each chunk as it
     finishes (module docstring); a serial run starts each chunk from the previous one."""
-    from .store import Media
+    from core.store.records import Media
     m = media if isinstance(media, Media) else project.get_media(media)
     stop = m.n_frames if stop is None else min(int(stop), m.n_frames)
     rep = Reporter(progress, cancel)
@@ -185,7 +185,7 @@ def track_range(project, tracker: Tracker, model_row, media, start: int = 0,
 
 
 def _model_row(project, model):
-    from .store import ModelRow
+    from core.store.records import ModelRow
     if isinstance(model, ModelRow):
         return model
     if model is None:
@@ -216,7 +216,7 @@ def _model_and_fitter(project, row, s: TrackSettings) -> tuple[FaceModel, AAMFit
 
 
 def _open(project_dir):
-    from .store import Project
+    from core.store.project import Project
     if isinstance(project_dir, Project):
         return project_dir, False
     d = Path(project_dir)
@@ -311,7 +311,7 @@ def run_chunk(project_dir: str, model_id: int, settings: dict, thresholds: dict,
               cancel: CancelFn | None = None) -> dict:
     """One batch task (run in a worker process): track ``[start, stop)`` of ``media`` and
     store it; returns :meth:`TrackSummary.to_dict`. Arguments are plain data (paths, ids)."""
-    from .store import Project
+    from core.store.project import Project
     with Project.open(project_dir) as project:
         row = project.get_model(int(model_id))
         s = TrackSettings.coerce(settings)
@@ -351,7 +351,7 @@ def _execute(tasks, args, workers: int, scheduler: str | None, rep: Reporter, to
     else:
         import multiprocessing
         from concurrent.futures import as_completed
-        from .blas import pin_process          # one BLAS thread per worker process
+        from core.fitting.blas import pin_process  # one BLAS thread per worker process
         pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
                                    initializer=pin_process)
         futs = {pool.submit(run_chunk, *args, *t): t for t in tasks}

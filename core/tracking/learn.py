@@ -8,13 +8,13 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .align import Similarity
-from .dataset import media_source
-from .fit import AAMFitter
-from .fit_basis import LUMA
-from .model import FaceModel
-from .progress import CancelFn, ProgressFn, Reporter
-from .track import Thresholds, TrackSettings, chi2_quantile
+from core.shape.procrustes import Similarity
+from core.shape.dataset import media_source
+from core.fitting.fitter import AAMFitter
+from core.fitting.basis import LUMA
+from core.model.face_model import FaceModel
+from core.media.progress import CancelFn, ProgressFn, Reporter
+from core.tracking.tracker import Thresholds, TrackSettings, chi2_quantile
 
 __all__ = ["learn_thresholds", "model_sources", "MAX_LEARNING_FRAMES"]
 
@@ -35,7 +35,7 @@ def _annotated_rows(model: FaceModel, project, media=None, complete: bool = True
                     sources: set[str] | None = None) -> list[tuple[Any, int, np.ndarray]]:
     """(media, frame, points in the model's scheme) of the user landmark sets (of one media,
     or of the media of ``sources``), fully placed ones only if ``complete``."""
-    from .dataset import to_scheme
+    from core.shape.dataset import to_scheme
     by_id = {m.id: m for m in project.media() if sources is None or media_source(m) in sources}
     out = []
     for row in project.iter_landmarks(None if media is None else media.id, kind="user"):

@@ -66,17 +66,15 @@ import cv2
 import numpy as np
 from scipy.special import gammaincinv
 
-from .align import Similarity
-from .blas import single_threaded_blas
-from .fit import AAMFitter, FitResult
-from .model import FaceModel
-from .progress import CancelFn, ProgressFn, Reporter
+from core.shape.procrustes import Similarity
+from core.fitting.blas import single_threaded_blas
+from core.fitting.fitter import AAMFitter, FitResult
+from core.model.face_model import FaceModel
+from core.media.progress import CancelFn, ProgressFn, Reporter
 
 __all__ = ["HIGH_ERROR", "OUTLIER", "JUMP", "REINIT", "FAILED", "RETRIED", "FLAG_NAMES",
            "CHECKS", "TrackSettings", "Thresholds", "TrackResult", "Tracker", "mahalanobis",
-           "chi2_quantile", "suggest_frames", "mean_pose_start",
-           "learn_thresholds", "track_media", "TrackSummary", "load_track", "track_range",
-           "run_batch"]
+           "chi2_quantile", "suggest_frames", "mean_pose_start"]
 
 HIGH_ERROR, OUTLIER, JUMP, REINIT, FAILED, RETRIED = 1, 2, 4, 8, 16, 32
 FLAG_NAMES = {HIGH_ERROR: "high_error", OUTLIER: "outlier", JUMP: "jump", REINIT: "reinit",
@@ -495,16 +493,3 @@ def suggest_frames(track_arrays: Mapping[str, np.ndarray], k: int = 20, *,
             why = [f"{names[j]} at {ratios[idx, j]:.0%} of its bound"]
         out.append((int(frames[idx]), ", ".join(why), float(score[idx])))
     return out
-
-
-_BATCH_NAMES = ("learn_thresholds", "track_media", "TrackSummary", "load_track", "track_range",
-                "run_batch")
-
-
-def __getattr__(name: str):
-    """The project-facing entry points live in :mod:`core.track_batch` (imported lazily, so
-    either module can be imported first)."""
-    if name in _BATCH_NAMES:
-        from . import track_batch
-        return getattr(track_batch, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

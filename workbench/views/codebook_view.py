@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from PySide6 import QtCore, QtWidgets
 
-from core.phones import IPA, VISEMES, viseme_of
+from core.speech.phones import IPA, VISEMES, viseme_of
 from workbench.views.codebook_build import CODEBOOK_FILE, CodebookBuildMixin
 from workbench.views.codebook_navigation import MAX_THUMBNAILS, CodebookNavigationMixin
 from workbench.views.codebook_panels import (HeatmapPanel, PairPlot, PhonemePanel, RankTable,
@@ -200,7 +200,7 @@ class CodebookView(CodebookNavigationMixin, CodebookBuildMixin, QtWidgets.QWidge
     def load(self, path=None) -> bool:
         """Read ``path`` (default ``PROJECT/codebook.npz``) and show it; False (with a message
         in the view and the status bar, the view emptied) if absent or unreadable."""
-        from core.codebook import Codebook
+        from core.synthesis.codebook import Codebook
 
         path = Path(path) if path is not None else self.codebook_path()
         self.build_button.setEnabled(self.thread is None and self.session.project is not None)

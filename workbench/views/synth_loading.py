@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from core.utterance import _sha256
+from core.synthesis.utterance import _sha256
 from workbench.views.train_worker import error_text
 
 __all__ = ["SynthLoadingMixin", "CODEBOOK_FILE", "MODEL_FILE", "NO_PROJECT_TEXT"]
@@ -27,7 +27,7 @@ class SynthLoadingMixin:
     def load(self, directory=None) -> bool:
         """Read ``directory``'s (default: the session project's) codebook and its model;
         False, with the reason in the view, if either is missing or unreadable."""
-        from core.codebook import Codebook
+        from core.synthesis.codebook import Codebook
 
         if self.job is not None and self._job_kind == "synthesis":
             self.job.cancel()
@@ -72,7 +72,7 @@ class SynthLoadingMixin:
     def _resolve_model(self) -> bool:
         """The model the codebook's parameters belong to: PROJECT/model.npz, else the store's
         latest (session.model), whichever has the codebook's shape and appearance counts."""
-        from core.model_io import load_model
+        from core.model.face_model import load_model
 
         cb = self.codebook
         k, K = cb.n_shape, len(cb.scale)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from PySide6 import QtCore, QtWidgets
 
-from core import track
+from core.tracking import tracker
 from workbench.commands import LandmarkState
 from workbench.items import FIXED
 from workbench.jobs import Job, JobBar
@@ -26,7 +26,7 @@ from workbench.views.annotate import AnnotateView
 
 __all__ = ["TrackView"]
 
-CHECKS_AND_FAILED = track.CHECKS | track.FAILED  # what needs review (REINIT alone does not)
+CHECKS_AND_FAILED = tracker.CHECKS | tracker.FAILED  # what needs review (REINIT alone does not)
 SUGGESTIONS = 15                                  # frames listed as worth review
 #: the strip's choices: (label, track array, index of its threshold in ``thresholds``, tooltip)
 METRICS = (("fit error", "error", 0, "fit error (RMS grey levels)"),
@@ -77,7 +77,7 @@ class TrackView(AnnotateView):
         session.modelChanged.connect(lambda _m: self._load_track())
 
     def _build_suggestions(self, lay) -> None:
-        """The frames most worth review (``core.track.suggest_frames``) beside the image."""
+        """The frames most worth review (``core.tracker.suggest_frames``) beside the image."""
         self.suggestions.setToolTip("The frames most worth review, most suspicious first "
                                     "(score: largest value / threshold); click to go there")
         self.suggestions.itemClicked.connect(self._go_to_suggestion)
@@ -109,7 +109,7 @@ class TrackView(AnnotateView):
             it.setFlags(QtCore.Qt.ItemFlag.NoItemFlags)
             self.suggestions.addItem(it)
             return
-        for frame, why, score in track.suggest_frames(self.arrays, k=SUGGESTIONS, min_gap=3):
+        for frame, why, score in tracker.suggest_frames(self.arrays, k=SUGGESTIONS, min_gap=3):
             it = QtWidgets.QListWidgetItem(f"{frame}: {why} ({score:.2f})")
             it.setData(QtCore.Qt.ItemDataRole.UserRole, frame)
             self.suggestions.addItem(it)
@@ -134,7 +134,7 @@ class TrackView(AnnotateView):
         if m is None or p is None:
             self.seekbar.set_metric(None)
             return
-        from core.track import load_track
+        from core.tracking.batch import load_track
 
         self.arrays = load_track(p, m)  # every stored chunk of the latest model, merged
         if self.arrays is None:
@@ -205,7 +205,7 @@ class TrackView(AnnotateView):
             return
         if self.jobs.busy():
             return
-        from core.track import track_media
+        from core.tracking.batch import track_media
 
         directory, name = p.directory, m.name
         row = self.session.model_row          # the current model (None: the latest stored)
@@ -239,7 +239,7 @@ class TrackView(AnnotateView):
         if not np.isfinite(st.points).all():
             self.session.status.emit("Refitting needs every point placed")
             return
-        from core.fit import AAMFitter
+        from core.fitting.fitter import AAMFitter
 
         if getattr(self, "_fitter_for", None) is not model:
             self._fitter, self._fitter_for = AAMFitter(model), model
@@ -310,7 +310,7 @@ class TrackView(AnnotateView):
 
 
 def _reasons(flags: int) -> list[str]:
-    names = [(track.HIGH_ERROR, "high fit error"), (track.OUTLIER, "implausible shape"),
-             (track.JUMP, "sudden jump"), (track.REINIT, "re-initialised"),
-             (track.FAILED, "failed"), (track.RETRIED, "refitted by the accurate algorithm")]
+    names = [(tracker.HIGH_ERROR, "high fit error"), (tracker.OUTLIER, "implausible shape"),
+             (tracker.JUMP, "sudden jump"), (tracker.REINIT, "re-initialised"),
+             (tracker.FAILED, "failed"), (tracker.RETRIED, "refitted by the accurate algorithm")]
     return [text for bit, text in names if flags & bit]
