@@ -37,10 +37,10 @@ from pathlib import Path
 import numpy as np
 
 from bench._harness import report, time_call
-from core.shape.procrustes import Similarity
-from core.sample.examples import astronaut_face, perturbed_set
-from core.fitting.fitter import AAMFitter
-from core.model.face_model import FaceModel
+from core.fitting import AAMFitter
+from core.model import FaceModel
+from core.sample import astronaut_face, perturbed_set
+from core.shape import Similarity
 
 ALGOS = ("project-out", "simultaneous", "alternating")
 VARIANTS = (("project-out", 1e-2), ("project-out", 1e-3), ("simultaneous", 1e-2),

@@ -20,15 +20,15 @@ os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 import numpy as np  # noqa: E402
 
 from bench._harness import report, time_call  # noqa: E402
-from core.sample.examples import REPO_ROOT, astronaut_face, perturbed_set  # noqa: E402
-from core.shape.landmarks import ibug68, mouth38  # noqa: E402
-from core.model.face_model import FaceModel  # noqa: E402
+from core.model import FaceModel  # noqa: E402
+from core.sample import REPO_ROOT, astronaut_face, perturbed_set  # noqa: E402
+from core.shape import ibug68, mouth38  # noqa: E402
 
 
 def _training_set():
     folder = REPO_ROOT / "sample_project" / "annotated"
     if folder.is_dir():
-        from core.shape.dataset import load_annotated_folder
+        from core.shape import load_annotated_folder
         d = load_annotated_folder(folder, ibug68())
         return d.images, np.asarray(d.shapes), "sample_project/annotated"
     image, shape, _ = astronaut_face()

@@ -10,10 +10,9 @@ import time
 import numpy as np
 
 from bench._harness import report, time_call
-from core.shape.procrustes import Similarity
-from core.model.face_model import FaceModel
-from core.model.pca import PCA
-from core.sample.examples import astronaut_face, perturbed_set
+from core.model import PCA, FaceModel
+from core.sample import astronaut_face, perturbed_set
+from core.shape import Similarity
 
 
 def main() -> None:

@@ -21,8 +21,8 @@ def main() -> None:
     os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
     from PySide6 import QtWidgets
 
-    from core.media.video import VideoReader
-    from core.store.project import Project
+    from core.media import VideoReader
+    from core.store import Project
     from workbench.app import MainWindow
 
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication([])

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from bench._harness import report, time_call
-from core.shape.formats import read_pts, write_pts
-from core.store.project import SCHEMA_VERSION, Project
+from core.shape import read_pts, write_pts
+from core.store import SCHEMA_VERSION, Project
 
 N_FRAMES, N_USER, N_POINTS, SEED = 34_000, 1_000, 68, 0
 KEY = f"v{SCHEMA_VERSION}-{N_FRAMES}-{N_USER}-{N_POINTS}-{SEED}"

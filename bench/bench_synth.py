@@ -28,13 +28,12 @@ from pathlib import Path
 import numpy as np
 
 from bench._harness import report, time_call
-from core.shape.procrustes import Similarity
-from core.speech.alignment import Segment
-from core.synthesis.codebook import Codebook, build_codebook
-from core.media.video import VideoReader, read_audio
-from core.model.face_model import FaceModel
-from core.synthesis.render import render_frames, render_video
-from core.synthesis.unit_selection import synthesize_parameters
+from core.media import VideoReader, read_audio
+from core.model import FaceModel
+from core.shape import Similarity
+from core.speech import Segment
+from core.synthesis import (Codebook, build_codebook, render_frames, render_video,
+                            synthesize_parameters)
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 CACHE = Path(tempfile.gettempdir()) / "tfw_bench_cache"
@@ -47,7 +46,7 @@ def project() -> Path:
                                              CACHE / "sample_seed0_v1"]:
         if (d / "codebook.npz").exists() and (d / "model.npz").exists():
             return d
-    from core.sample.corpus import build_sample
+    from core.sample import build_sample
 
     d = CACHE / "sample_seed0_v1"
     t0 = time.perf_counter()

@@ -32,16 +32,13 @@ from pathlib import Path
 import numpy as np
 
 from bench._harness import report
-from core.shape.dataset import project_training_data
-from core.media.video import VideoReader
-from core.shape.landmarks import get_scheme
-from core.model.face_model import FaceModel
-from core.sample.corpus import build_sample
-from core.store.project import Project
-from core.tracking.tracker import CHECKS, FAILED, FLAG_NAMES, HIGH_ERROR, Tracker, TrackSettings
-from core.tracking.learn import learn_thresholds
-from core.tracking.batch import load_track
-from core.tracking.batch import run_batch
+from core.media import VideoReader
+from core.model import FaceModel
+from core.sample import build_sample
+from core.shape import get_scheme, project_training_data
+from core.store import Project
+from core.tracking import (CHECKS, FAILED, FLAG_NAMES, HIGH_ERROR, Tracker, TrackSettings,
+                           learn_thresholds, load_track, run_batch)
 
 MOUTH38 = list(range(2, 15)) + list(range(31, 36)) + list(range(48, 68))
 BLOCK = range(30, 40)

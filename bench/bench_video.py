@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from bench._harness import report, time_call
-from core.media.video import VideoReader, write_video
+from core.media import VideoReader, write_video
 
 LONG_N, LONG_SIZE, LONG_FPS, LONG_GOP = 34_000, 256, 25, 25
 CACHE = Path(tempfile.gettempdir()) / "tfw_bench_cache"

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from bench._harness import report, time_call
-from core.model.warp import PiecewiseAffineWarp
+from core.model import PiecewiseAffineWarp
 
 
 def face_shape() -> np.ndarray:
@@ -44,7 +44,8 @@ def similarity(pts, scale, angle_deg, tx, ty):
 
 
 def main() -> None:
-    from skimage.transform import PiecewiseAffineTransform, warp as sk_warp
+    from skimage.transform import PiecewiseAffineTransform
+    from skimage.transform import warp as sk_warp
 
     rng = np.random.default_rng(0)
     unit = face_shape()

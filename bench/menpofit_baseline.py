@@ -19,9 +19,9 @@ import warnings
 
 warnings.filterwarnings("ignore")
 
-import numpy as np  # noqa: E402
 import menpo.image  # noqa: E402
 import menpo.shape  # noqa: E402
+import numpy as np  # noqa: E402
 from menpo.feature import no_op  # noqa: E402
 from menpofit.aam import HolisticAAM, LucasKanadeAAMFitter  # noqa: E402
 from menpofit.aam.algorithm.lk import ProjectOutInverseCompositional  # noqa: E402

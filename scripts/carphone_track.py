@@ -23,14 +23,13 @@ from PIL import Image, ImageDraw, ImageFont
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from core.cli import main as cli_main  # noqa: E402
-from core.media.video import VideoReader  # noqa: E402
-from core.shape.formats import read_landmarks  # noqa: E402
-from core.shape.landmarks import get_scheme  # noqa: E402
-from core.sample.corpus import build_sample  # noqa: E402
-from core.store.project import Project  # noqa: E402
-from core.tracking.tracker import CHECKS, FAILED  # noqa: E402
-from core.tracking.batch import load_track, track_media  # noqa: E402
+from core.media import VideoReader  # noqa: E402
+from core.sample import build_sample  # noqa: E402
+from core.shape import get_scheme  # noqa: E402
+from core.shape import read_landmarks  # noqa: E402
+from core.store import Project  # noqa: E402
+from core.tracking import CHECKS, FAILED, load_track, track_media  # noqa: E402
+from workbench.cli import main as cli_main  # noqa: E402
 
 REVIEW = ROOT / "sample_data" / "carphone" / "review"
 CLOSED = ("eye_right", "eye_left", "outer_lip", "inner_lip")

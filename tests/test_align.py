@@ -3,7 +3,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.shape.procrustes import Similarity, generalised_procrustes, normalise_shape, procrustes
+from core.shape import Similarity, generalised_procrustes, normalise_shape, procrustes
 
 RNG = np.random.default_rng(0)
 BASE = RNG.normal(size=(20, 2)) * 30 + 100

@@ -6,11 +6,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.speech.alignment import Alignment, AlignmentError, AlignmentFormatError, Segment, Word
-from core.speech.alignment_files import (read_alignment, read_csv_alignment, read_lab,
-                                         read_segs_alignment, read_textgrid, write_alignment,
-                                         write_csv_alignment, write_lab, write_textgrid)
-from core.speech.phones import PHONES, SILENCE, UnknownPhoneError
+from core.speech import (PHONES, SILENCE, Alignment, AlignmentError, AlignmentFormatError, Segment,
+                         UnknownPhoneError, Word, read_alignment, read_csv_alignment, read_lab,
+                         read_segs_alignment, read_textgrid, write_alignment, write_csv_alignment,
+                         write_lab, write_textgrid)
 
 
 def _example() -> Alignment:

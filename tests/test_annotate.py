@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from PySide6 import QtCore, QtGui, QtWidgets
 
-from core.sample.corpus import carphone_path
-from core.store.project import Project
+from core.sample import carphone_path
+from core.store import Project
 
 
 @pytest.fixture
@@ -157,7 +157,7 @@ def test_malformed_pts_shows_an_error_and_changes_nothing(qtbot, window, tmp_pat
     wrong.write_text("version: 1\nn_points: 2\n{\n1 2\n3 4\n}\n")
     assert view.import_file(str(wrong)) is False and "68" in view.last_error.text()
     good = tmp_path / "good.pts"
-    from core.shape.formats import write_pts
+    from core.shape import write_pts
 
     write_pts(good, _targets())
     assert view.import_file(str(good)) is True
@@ -216,8 +216,8 @@ def test_kill_9_mid_edits_loses_nothing_committed(project_dir, tmp_path):
 def test_fit_model_as_a_starting_guess_keeps_fixed_points(qtbot, tmp_path):
     from PIL import Image
 
-    from core.sample.examples import astronaut_face, perturbed_set
-    from core.model.face_model import FaceModel
+    from core.model import FaceModel
+    from core.sample import astronaut_face, perturbed_set
     from workbench.app import MainWindow
     from workbench.commands import LandmarkState
 

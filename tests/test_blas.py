@@ -4,7 +4,7 @@ import threading
 import numpy as np
 from threadpoolctl import threadpool_info
 
-from core.fitting.blas import single_threaded_blas
+from core.fitting import single_threaded_blas
 
 
 def _threads():

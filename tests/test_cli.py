@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from core.cli import main
-from core.sample.examples import astronaut_face, perturbed_set
-from core.shape.formats import write_pts
+from core.sample import astronaut_face, perturbed_set
+from core.shape import write_pts
+from workbench.cli import main
 
 
 @pytest.fixture(scope="module")
@@ -66,13 +66,13 @@ def test_console_script_help_lists_subcommands():
 
 
 def test_train_from_a_project_stores_the_model(folder, tmp_path, capsys):
-    from core.store.project import Project
+    from core.store import Project
 
     d = tmp_path / "proj"
     with Project.create(d) as p:
         m = p.add_image_folder(folder)
         for f in sorted(folder.glob("frame*.pts")):
-            from core.shape.formats import read_pts
+            from core.shape import read_pts
             p.set_landmarks(m.id, int(f.stem[-3:]), read_pts(f))
     assert main(["train", str(d), "-q", "--json", "--name", "first"]) == 0
     s = json.loads(capsys.readouterr().out)

@@ -5,12 +5,11 @@ import shutil
 import numpy as np
 import pytest
 
-from core.synthesis.codebook import (Codebook, CodebookError, build_codebook, context_weights,
-                                     default_gamma, eq3_distances, eq4_similarities,
-                                     observation_areas, parameter_weights, truth_landmarks)
-from core.speech.festival import festival_available
-from core.speech.phones import PHONES
-from core.media.progress import Cancelled
+from core.media import Cancelled
+from core.speech import PHONES, festival_available
+from core.synthesis import (Codebook, CodebookError, build_codebook, context_weights,
+                            default_gamma, eq3_distances, eq4_similarities, observation_areas,
+                            parameter_weights, truth_landmarks)
 
 
 # ----------------------------------------------------------------------------- Eq. 3-4 by hand
@@ -104,7 +103,7 @@ needs_festival = pytest.mark.skipif(not festival_available(), reason="Festival i
 
 @pytest.fixture(scope="module")
 def project(tmp_path_factory):
-    from core.sample.corpus import build_sample
+    from core.sample import build_sample
 
     d = tmp_path_factory.mktemp("cb") / "proj"
     build_sample(d, seed=0, limit=6, n_annotated=10, workers=2)
@@ -127,8 +126,8 @@ def codebook(project):
 
 @needs_festival
 def test_codebook_trains_the_model_and_projects_every_frame(project, codebook):
-    from core.media.video import VideoReader
-    from core.model.face_model import FaceModel
+    from core.media import VideoReader
+    from core.model import FaceModel
 
     manifest = json.loads((project / "project.json").read_text())
     sentences = manifest["sources"][0]["sentences"]
@@ -224,9 +223,8 @@ def test_save_load_round_trip(codebook, tmp_path):
 
 @needs_festival
 def test_settings_gamma_and_a_mouth_only_model(project, codebook, tmp_path):
-    from core.shape.dataset import load_annotated_folder
-    from core.shape.landmarks import get_scheme
-    from core.model.face_model import FaceModel
+    from core.model import FaceModel
+    from core.shape import get_scheme, load_annotated_folder
 
     cb = build_codebook(project, gamma=0.25, n_samples=3, shape_weight=0.8)
     assert cb.gamma == 0.25 and cb.means.shape[1] == 3
@@ -251,7 +249,7 @@ def test_settings_gamma_and_a_mouth_only_model(project, codebook, tmp_path):
 
 @needs_festival
 def test_cli_builds_saves_and_prints_the_table(project, codebook, capsys):
-    from core.cli import main
+    from workbench.cli import main
 
     assert main(["codebook", str(project), "-q"]) == 0
     out = capsys.readouterr().out

@@ -8,9 +8,9 @@ pytest.importorskip("pytestqt")
 
 from PySide6 import QtCore, QtGui  # noqa: E402
 
-from core.synthesis.codebook import Codebook, build_codebook  # noqa: E402
-from core.speech.festival import festival_available  # noqa: E402
-from core.store.project import Project  # noqa: E402
+from core.speech import festival_available  # noqa: E402
+from core.store import Project  # noqa: E402
+from core.synthesis import Codebook, build_codebook  # noqa: E402
 from workbench.session import Session  # noqa: E402
 from workbench.views.codebook_panels import PHONE_ROLE, SORT_ROLE  # noqa: E402
 from workbench.views.codebook_view import (CODEBOOK_FILE, NO_PROJECT_TEXT,  # noqa: E402
@@ -24,7 +24,7 @@ pytestmark = pytest.mark.skipif(not festival_available(), reason="Festival is no
 @pytest.fixture(scope="module")
 def dirs(tmp_path_factory):
     """A 6-sentence sample folder with its codebook.npz, and a copy without it (``bare``)."""
-    from core.sample.corpus import build_sample
+    from core.sample import build_sample
 
     root = tmp_path_factory.mktemp("cbview")
     proj = root / "proj"

@@ -5,12 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from core.speech.alignment import Segment
-from core.synthesis.codebook import build_codebook
-from core.synthesis.evaluate import (EvaluationError, dominance_baseline, dtw_cost, evaluate,
-                                     evaluate_project, join_velocity_jumps, random_baseline, score,
-                                     viseme_baseline)
-from core.speech.festival import festival_available
+from core.speech import Segment, festival_available
+from core.synthesis import (EvaluationError, build_codebook, dominance_baseline, dtw_cost,
+                            evaluate, evaluate_project, join_velocity_jumps, random_baseline,
+                            score, viseme_baseline)
 
 
 # ----------------------------------------------------------------------------- measures
@@ -54,7 +52,7 @@ pytestmark_sample = pytest.mark.skipif(not festival_available(),
 
 @pytest.fixture(scope="module")
 def sample(tmp_path_factory):
-    from core.sample.corpus import build_sample
+    from core.sample import build_sample
 
     d = tmp_path_factory.mktemp("eval") / "proj"
     build_sample(d, seed=0, limit=8, n_annotated=10, workers=2)
@@ -93,7 +91,7 @@ def test_baselines_do_what_they_say(sample):
 
 @pytestmark_sample
 def test_evaluation_table_has_the_baselines_and_synthesis_beats_random(sample, capsys):
-    from core.cli import main
+    from workbench.cli import main
 
     d, cb = sample
     ev = evaluate_project(d)
@@ -119,7 +117,7 @@ def test_evaluation_table_has_the_baselines_and_synthesis_beats_random(sample, c
 
 @pytestmark_sample
 def test_held_out_sentences_in_the_codebook_are_refused(sample):
-    from core.model.face_model import FaceModel
+    from core.model import FaceModel
 
     d, cb = sample
     sid = [s for s, sp in zip(cb.sentences, cb.splits) if sp == "test"][0]

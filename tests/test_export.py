@@ -9,8 +9,8 @@ import cv2
 import numpy as np
 import pytest
 
-from core.media.video import VideoError, VideoReader, probe, read_audio, write_video, write_wav
-from core.media.progress import Cancelled
+from core.media import (Cancelled, VideoError, VideoReader, probe, read_audio, write_video,
+                        write_wav)
 
 RATE = 16000
 

@@ -9,13 +9,9 @@ import wave
 import numpy as np
 import pytest
 
-from core.speech.festival import (FestivalError, FestivalNotFoundError, festival_available,
-                                  check_festival, read_wav, scheme_string, synthesize,
-                                  synthesize_many)
-from core.speech.alignment_files import SegsFormatError, read_segs
-from core.speech.alignment import Segment
-from core.speech.phones import PHONES, UnknownPhoneError
-from core.speech.sentences import load_sentences
+from core.speech import (PHONES, FestivalError, FestivalNotFoundError, Segment, SegsFormatError,
+                         UnknownPhoneError, check_festival, festival_available, load_sentences,
+                         read_segs, read_wav, scheme_string, synthesize, synthesize_many)
 
 needs_festival = pytest.mark.skipif(not festival_available(),
                                     reason="festival with the kal voice is not installed")

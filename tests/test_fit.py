@@ -9,11 +9,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.shape.procrustes import Similarity
-from core.sample.examples import astronaut_face, perturbed_set
-from core.fitting.fitter import AAMFitter, FitResult, fit_error
-from core.fitting.basis import similarity_basis
-from core.model.face_model import FaceModel
+from core.fitting import AAMFitter, FitResult, fit_error, similarity_basis
+from core.model import FaceModel
+from core.sample import astronaut_face, perturbed_set
+from core.shape import Similarity
 
 N_TRIALS = 3          # perturbed starts per held-out frame (10 frames)
 

@@ -6,11 +6,9 @@ import threading
 import numpy as np
 import pytest
 
+from core.speech import PHONES, SILENCE, Alignment, Segment, festival_available
 from core.speech import forced_align as fa
-from core.speech.alignment import Alignment, Segment
-from core.speech.festival import festival_available, read_wav, synthesize_many
-from core.speech.phones import PHONES, SILENCE
-from core.speech.sentences import load_sentences, words_of
+from core.speech import load_sentences, read_wav, synthesize_many, words_of
 
 needs_festival = pytest.mark.skipif(not festival_available(), reason="Festival not installed")
 

@@ -8,14 +8,14 @@ from dataclasses import FrozenInstanceError
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, HealthCheck
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import core.media.atomic
-from core.shape.formats import (LANDMARK_EXTENSIONS, LandmarkFormatError, LandmarkGroup,
-                                check_point_count, read_csv, read_landmarks, read_ljson, read_pts,
-                                write_csv, write_landmarks, write_ljson, write_pts)
+from core.shape import (LANDMARK_EXTENSIONS, LandmarkFormatError, LandmarkGroup, check_point_count,
+                        read_csv, read_landmarks, read_ljson, read_pts, write_csv, write_landmarks,
+                        write_ljson, write_pts)
 
 HYP = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 

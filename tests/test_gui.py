@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from core.speech.festival import festival_available
-from core.sample.corpus import build_sample, carphone_path
-from core.store.project import Project
+from core.sample import build_sample, carphone_path
+from core.speech import festival_available
+from core.store import Project
 
 
 def _non_blank(path):

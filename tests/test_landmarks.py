@@ -3,8 +3,8 @@ import json
 import numpy as np
 import pytest
 
-from core.shape.landmarks import (SchemeError, get_scheme, ibug68, load_scheme, mouth38,
-                                  scheme_for_point_count)
+from core.shape import (SchemeError, get_scheme, ibug68, load_scheme, mouth38,
+                        scheme_for_point_count)
 
 
 def test_ibug68_structure():

@@ -4,12 +4,10 @@ import json
 import numpy as np
 import pytest
 
-from core.shape.procrustes import Similarity
-from core.sample.examples import astronaut_face, perturbed_set
-from core.shape.landmarks import mouth38
-from core.model.face_model import FaceModel, ModelError, ShapeModel
-from core.model.model_file import FORMAT_VERSION, ModelFormatError
-from core.media.progress import Cancelled
+from core.media import Cancelled
+from core.model import FORMAT_VERSION, FaceModel, ModelError, ModelFormatError, ShapeModel
+from core.sample import astronaut_face, perturbed_set
+from core.shape import Similarity, mouth38
 
 
 @pytest.fixture(scope="module")

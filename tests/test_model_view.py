@@ -10,8 +10,8 @@ pytest.importorskip("pytestqt")
 
 from PySide6 import QtCore, QtGui, QtWidgets  # noqa: E402
 
-from core.sample.examples import astronaut_face, perturbed_set  # noqa: E402
-from core.model.face_model import FaceModel  # noqa: E402
+from core.model import FaceModel  # noqa: E402
+from core.sample import astronaut_face, perturbed_set  # noqa: E402
 from workbench.session import Session  # noqa: E402
 from workbench.views.model_view import NO_MODEL_TEXT, STEPS_PER_SD, ModelView  # noqa: E402
 
@@ -223,7 +223,7 @@ def test_export_animation_gif_and_mp4(qtbot, view, tmp_path, monkeypatch):
             frames.append(np.asarray(im.convert("RGB")).astype(int))
     assert frames[0].shape[:2] == view.out_shape
     assert max(np.abs(f - frames[0]).mean() for f in frames) > 1.0
-    from core.media.video import probe
+    from core.media import probe
     assert probe(view.export_animation(tmp_path / "mode.mp4", n_frames=10)).n_frames == 10
     chosen = tmp_path / "sweep"                                # the button; extension from filter
     monkeypatch.setattr(QtWidgets.QFileDialog, "getSaveFileName",

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from core.model.pca import PCA
+from core.model import PCA
 
 
 @pytest.mark.parametrize("n,d", [(40, 10), (10, 300)])  # covariance path and Gram path

@@ -2,11 +2,13 @@
 from __future__ import annotations
 
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
+from core.speech import (ALIASES, CONSONANTS, IPA, PHONES, VISEMES, VOWELS, UnknownPhoneError,
+                         expand, normalise)
 from core.speech import phones as ph
-from core.speech.phones import (ALIASES, CONSONANTS, IPA, PHONES, VISEMES, VOWELS,
-                                UnknownPhoneError, expand, normalise, viseme_of)
+from core.speech import viseme_of
 
 CMU39 = ("AA AE AH AO AW AY B CH D DH EH ER EY F G HH IH IY JH K L M N NG OW OY P R S SH T "
          "TH UH UW V W Y Z ZH").split()

@@ -1,17 +1,14 @@
 import json
 
-
 import cv2
 import numpy as np
 import pytest
 
-from core.speech.alignment_files import read_lab, read_textgrid
-from core.cli import main
-from core.media.video import VideoReader, probe
-from core.speech.festival import festival_available
-from core.shape.formats import read_pts
-from core.sample.corpus import build_sample
-from core.sample.talker import inner_gap
+from core.media import VideoReader, probe
+from core.sample import build_sample, inner_gap
+from core.shape import read_pts
+from core.speech import festival_available, read_lab, read_textgrid
+from workbench.cli import main
 
 pytestmark = pytest.mark.skipif(not festival_available(), reason="Festival is not installed")
 

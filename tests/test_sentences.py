@@ -6,10 +6,9 @@ from collections import Counter
 
 import pytest
 
-from core.speech.phones import CONSONANTS, PHONES, VOWELS
-from core.speech.sentences import (DEFAULT_PATH, TRAIN_COUNT, Sentence, UnknownWordError,
-                                   load_cmudict, load_sentences, phone_contexts, phone_coverage,
-                                   phone_sequence, pronounce, words_of)
+from core.speech import (CONSONANTS, DEFAULT_PATH, PHONES, TRAIN_COUNT, VOWELS, Sentence,
+                         UnknownWordError, load_cmudict, load_sentences, phone_contexts,
+                         phone_coverage, phone_sequence, pronounce, words_of)
 
 SPEECH = [p for p in PHONES if p != "SIL"]
 

@@ -13,9 +13,8 @@ import numpy as np
 import pytest
 
 import core.store.project as store
-from core.speech.alignment import Alignment, Segment, Word
-from core.store.project import FIXED, OCCLUDED, Project
-from core.store.records import StoreError
+from core.speech import Alignment, Segment, Word
+from core.store import FIXED, OCCLUDED, Project, StoreError
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -234,9 +233,8 @@ def test_arrays_dedup_by_content_hash(proj):
 
 
 def test_models_tracks_codebooks(proj, tmp_path):
-    from core.sample.examples import astronaut_face, perturbed_set
-    from core.model.face_model import FaceModel
-    from core.model.model_file import save_model
+    from core.model import FaceModel, save_model
+    from core.sample import astronaut_face, perturbed_set
     im, sh, sc = astronaut_face()
     ims, shs = perturbed_set(im, sh, n=12, seed=0)
     model = FaceModel.train(ims, shs, scheme=sc, resolution=40.0)
@@ -273,7 +271,7 @@ def test_alignment_round_trip(proj):
 def test_media_files_paths_and_frames(proj, tmp_path):
     import cv2
 
-    from core.sample.corpus import carphone_path
+    from core.sample import carphone_path
     folder = proj.directory / "frames"
     folder.mkdir()
     imgs = [np.random.default_rng(i).integers(0, 255, (20, 30, 3), dtype=np.uint8) for i in range(3)]
@@ -395,8 +393,8 @@ def test_killed_writer_loses_nothing_that_returned(tmp_path):
 # ------------------------------------------------------------------------ the sample
 @pytest.fixture(scope="module")
 def sample(tmp_path_factory):
-    from core.speech.festival import festival_available
-    from core.sample.corpus import build_sample
+    from core.sample import build_sample
+    from core.speech import festival_available
     if not festival_available():
         pytest.skip("Festival is not installed")
     d = tmp_path_factory.mktemp("sample") / "s"
@@ -404,8 +402,8 @@ def sample(tmp_path_factory):
 
 
 def test_import_sample_in_place(sample):
-    from core.speech.alignment_files import read_textgrid
-    from core.shape.formats import read_pts
+    from core.shape import read_pts
+    from core.speech import read_textgrid
     d, manifest = sample
     sentences = manifest["sources"][0]["sentences"]
     with Project.create_from_sample(d) as p:

@@ -10,10 +10,9 @@ import time
 import numpy as np
 import pytest
 
-from core.cli import main as cli_main
-from core.sample.corpus import carphone_path
-from core.store.project import Project
-from core.store.check import check_project
+from core.sample import carphone_path
+from core.store import Project, check_project
+from workbench.cli import main as cli_main
 
 
 @pytest.fixture

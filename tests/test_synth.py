@@ -5,13 +5,10 @@ import numpy as np
 import pytest
 from scipy.interpolate import make_smoothing_spline
 
-from core.speech.alignment import Alignment, Segment
-from core.synthesis.codebook import Codebook, Observations, build_codebook
-from core.synthesis.evaluate import join_velocity_jumps
-from core.speech.festival import festival_available
-from core.synthesis.unit_selection import (SynthError, context_similarity, gcv_lambda,
-                                           smooth_trajectory, synthesize_parameters)
-from core.synthesis.trajectory import Trajectory
+from core.speech import Alignment, Segment, festival_available
+from core.synthesis import (Codebook, Observations, SynthError, Trajectory, build_codebook,
+                            context_similarity, gcv_lambda, join_velocity_jumps, smooth_trajectory,
+                            synthesize_parameters)
 
 pytestmark = pytest.mark.skipif(not festival_available(), reason="Festival (kal) not installed")
 
@@ -130,7 +127,7 @@ def test_gcv_lambda_is_scipys_and_the_fit_is_make_smoothing_spline():
 # ----------------------------------------------------------------------------- on a sample
 @pytest.fixture(scope="module")
 def sample(tmp_path_factory):
-    from core.sample.corpus import build_sample
+    from core.sample import build_sample
 
     d = tmp_path_factory.mktemp("synth") / "proj"
     build_sample(d, seed=0, limit=8, n_annotated=10, workers=2)
@@ -219,10 +216,10 @@ def test_missing_phoneme_falls_back_and_is_noted(sample):
 
 
 def test_mp4_reads_back_with_audio_and_the_frame_count(sample, tmp_path):
-    from core.shape.procrustes import Similarity
-    from core.media.video import probe, read_audio
-    from core.model.face_model import FaceModel
-    from core.synthesis.render import render_frames, render_video, write_trajectory_csv
+    from core.media import probe, read_audio
+    from core.model import FaceModel
+    from core.shape import Similarity
+    from core.synthesis import render_frames, render_video, write_trajectory_csv
 
     d, cb = sample
     model = FaceModel.load(d / "model.npz")
@@ -240,7 +237,7 @@ def test_mp4_reads_back_with_audio_and_the_frame_count(sample, tmp_path):
                                 background=video))
     k = res.n_shape
     pose = Similarity.from_params(res.pose)
-    from core.media.video import VideoReader
+    from core.media import VideoReader
     with VideoReader(video) as reader:
         for i, f in enumerate(frames):
             ref = model.render(pose, res.params[i, :k], res.params[i, k:],
@@ -252,8 +249,8 @@ def test_mp4_reads_back_with_audio_and_the_frame_count(sample, tmp_path):
 
 
 def test_workbench_synth_text_end_to_end(sample, tmp_path, capsys):
-    from core.cli import main
-    from core.media.video import probe
+    from core.media import probe
+    from workbench.cli import main
 
     d, _ = sample
     out = tmp_path / "hello.mp4"
@@ -272,8 +269,8 @@ def test_workbench_synth_text_end_to_end(sample, tmp_path, capsys):
 
 
 def test_workbench_synth_into_a_background(sample, tmp_path, capsys):
-    from core.cli import main
-    from core.media.video import VideoReader, probe
+    from core.media import VideoReader, probe
+    from workbench.cli import main
 
     d, cb = sample
     sid = _held_out(cb)

@@ -10,12 +10,12 @@ pytest.importorskip("pytestqt")
 
 from PySide6 import QtCore, QtGui, QtWidgets  # noqa: E402
 
-from core.synthesis.codebook import Codebook, build_codebook  # noqa: E402
-from core.media.video import VideoReader, probe, read_audio  # noqa: E402
-from core.speech.festival import festival_available  # noqa: E402
-from core.model.face_model import load_model  # noqa: E402
-from core.synthesis.render import render_frames  # noqa: E402
-from core.store.project import Project  # noqa: E402
+from core.media import VideoReader, probe, read_audio  # noqa: E402
+from core.model import load_model  # noqa: E402
+from core.speech import festival_available  # noqa: E402
+from core.store import Project  # noqa: E402
+from core.synthesis import render_frames  # noqa: E402
+from core.synthesis import Codebook, build_codebook  # noqa: E402
 from workbench.session import Session  # noqa: E402
 from workbench.views.synth_view import (CODEBOOK_FILE, NO_PROJECT_TEXT, SynthView,  # noqa: E402
                                         reweight_codebook)
@@ -31,7 +31,7 @@ WAIT_MS = 60000
 @pytest.fixture(scope="module")
 def proj(tmp_path_factory):
     """An 8-sentence sample (one held out) with codebook.npz and model.npz."""
-    from core.sample.corpus import build_sample
+    from core.sample import build_sample
 
     d = tmp_path_factory.mktemp("synthview") / "proj"
     build_sample(d, seed=0, limit=8, n_annotated=12, workers=2)

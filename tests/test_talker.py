@@ -1,10 +1,9 @@
 import numpy as np
 import pytest
 
-from core.speech.alignment import Segment
-from core.sample.articulation import CONTROLS, NEUTRAL, Style, controls_at, phone_target
-from core.sample.examples import astronaut_face
-from core.sample.talker import SyntheticTalker, controls_to_shape, head_motion, inner_gap
+from core.sample import (CONTROLS, NEUTRAL, Style, SyntheticTalker, astronaut_face, controls_at,
+                         controls_to_shape, head_motion, inner_gap, phone_target)
+from core.speech import Segment
 
 FPS = 100.0
 

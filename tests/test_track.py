@@ -12,19 +12,15 @@ import shutil
 import numpy as np
 import pytest
 
-from core.cli import main as cli_main
-from core.shape.dataset import project_training_data
-from core.media.video import VideoReader
-from core.shape.landmarks import get_scheme
-from core.model.face_model import FaceModel
-from core.media.progress import Cancelled
-from core.sample.corpus import build_sample
-from core.store.project import Project
-from core.tracking.tracker import (FAILED, HIGH_ERROR, JUMP, OUTLIER, REINIT, Tracker,
-                                   TrackSettings, chi2_quantile, mahalanobis, suggest_frames)
-from core.tracking.learn import learn_thresholds
-from core.tracking.batch import load_track, track_media
-from core.tracking.batch import coverage, plan_chunks, run_batch
+from core.media import Cancelled, VideoReader
+from core.model import FaceModel
+from core.sample import build_sample
+from core.shape import get_scheme, project_training_data
+from core.store import Project
+from core.tracking import (FAILED, HIGH_ERROR, JUMP, OUTLIER, REINIT, Tracker, TrackSettings,
+                           chi2_quantile, coverage, learn_thresholds, load_track, mahalanobis,
+                           plan_chunks, run_batch, suggest_frames, track_media)
+from workbench.cli import main as cli_main
 
 MOUTH38 = list(range(2, 15)) + list(range(31, 36)) + list(range(48, 68))
 

@@ -14,13 +14,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from core.cli import main as cli_main
-from core.shape.formats import read_landmarks
-from core.sample.corpus import build_sample
-from core.store.project import Project
-from core.tracking.tracker import CHECKS, FAILED, RETRIED, TrackSettings
-from core.tracking.learn import learn_thresholds
-from core.tracking.batch import load_track, track_media
+from core.sample import build_sample
+from core.shape import read_landmarks
+from core.store import Project
+from core.tracking import (CHECKS, FAILED, RETRIED, TrackSettings, learn_thresholds, load_track,
+                           track_media)
+from workbench.cli import main as cli_main
 
 REVIEW = Path(__file__).resolve().parents[1] / "sample_data" / "carphone" / "review"
 LIPS = slice(48, 68)

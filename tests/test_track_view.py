@@ -3,19 +3,18 @@ accept a fit, retrain and re-track; the metric strip; the frames worth review.""
 import numpy as np
 import pytest
 from PySide6 import QtCore, QtWidgets
-
-from core.speech.festival import festival_available
-from core.sample.corpus import build_sample
-from core.store.project import Project
-
 from test_annotate import _drag
+
+from core.sample import build_sample
+from core.speech import festival_available
+from core.store import Project
 
 pytestmark = pytest.mark.skipif(not festival_available(), reason="Festival is not installed")
 
 
 @pytest.fixture(scope="module")
 def tracked(tmp_path_factory):
-    from core.cli import main
+    from workbench.cli import main
 
     d = tmp_path_factory.mktemp("review") / "sample"
     build_sample(d, seed=3, limit=3, n_annotated=12, workers=1)
@@ -23,8 +22,7 @@ def tracked(tmp_path_factory):
     assert main(["track", str(d), "--media", "s001", "-q"]) == 0
     # track again with a strict fit-error bound (the 85th percentile of the first track's), so
     # that the latest track has frames flagged for review
-    from core.tracking.tracker import HIGH_ERROR
-    from core.tracking.batch import load_track, track_media
+    from core.tracking import HIGH_ERROR, load_track, track_media
     with Project.open(d) as p:
         a = load_track(p, "s001")
     bound = float(np.percentile(a["error"][~a["annotated"]], 85))
@@ -157,7 +155,7 @@ def test_the_strip_shows_the_chosen_metric_red_above_its_threshold(qtbot, window
 
 
 def test_the_frames_worth_review_are_listed_and_a_click_goes_there(qtbot, window):
-    from core.tracking.tracker import suggest_frames
+    from core.tracking import suggest_frames
 
     view, s = window.views["Track"], window.session
     qtbot.waitUntil(lambda: view.arrays is not None, timeout=5000)

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from core.synthesis.trajectory import Trajectory, finite_difference_slopes
+from core.synthesis import Trajectory, finite_difference_slopes
 
 
 def _frames(n=12, d=3, seed=0, fps=25.0):

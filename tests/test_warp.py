@@ -3,12 +3,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial import Delaunay
-from skimage.transform import PiecewiseAffineTransform, warp as sk_warp
+from skimage.transform import PiecewiseAffineTransform
+from skimage.transform import warp as sk_warp
 
-from core.model.warp import (DegenerateMeshError, PiecewiseAffineWarp, triangle_areas, triangulate,
-                             warp_points)
+from core.model import (DegenerateMeshError, PiecewiseAffineWarp, triangle_areas, triangulate,
+                        warp_points)
 
 
 # ----------------------------------------------------------------------------- helpers

@@ -1,5 +1,6 @@
+"""``python -m workbench``: the ``workbench`` command line."""
 import sys
 
-from .main import main
+from workbench.cli import main
 
 sys.exit(main())

@@ -29,7 +29,7 @@ def _pending(text: str) -> QtWidgets.QWidget:
 
 def open_project_dir(path: str | Path):
     """A store project for ``path``: an existing project, or a sample folder imported in place."""
-    from core.store.project import Project
+    from core.store import Project
 
     path = Path(path)
     if Project.is_project(path):
@@ -155,7 +155,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.open_project(d)
 
     def open_project(self, path) -> bool:
-        from core.store.records import StoreError
+        from core.store import StoreError
 
         try:
             project = open_project_dir(path) if not hasattr(path, "media") else path

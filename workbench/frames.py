@@ -52,7 +52,7 @@ class FrameLoader(QtCore.QObject):
         self._thread.join(timeout=2)
 
     def _run(self) -> None:
-        from core.store.project import Project
+        from core.store import Project
 
         project, opened_for = None, None
         while True:

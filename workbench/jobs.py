@@ -11,7 +11,7 @@ from typing import Any, Callable
 
 from PySide6 import QtCore, QtWidgets
 
-from core.media.progress import Cancelled
+from core.media import Cancelled
 
 __all__ = ["Job", "JobBar", "error_text"]
 

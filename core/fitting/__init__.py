@@ -5,11 +5,11 @@ pinned to one thread for per-frame code.
 Takes a :class:`core.model.FaceModel`, an image and a start shape; gives a :class:`FitResult`
 (landmarks, parameters, residual).
 """
-from core.fitting.blas import single_threaded_blas, pin_process
-from core.fitting.basis import (LUMA, FitLevel, similarity_basis, extend_outside, pyramid_images,
-                                mv, vm)
-from core.fitting.fitter import AAMFitter, FitResult, fit_error, ALGORITHMS
+from core._lazy import lazy_exports
 
-__all__ = ["single_threaded_blas", "pin_process", "LUMA", "FitLevel", "similarity_basis",
-           "extend_outside", "pyramid_images", "mv", "vm", "AAMFitter", "FitResult", "fit_error",
-           "ALGORITHMS"]
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "blas": ["single_threaded_blas", "pin_process"],
+    "basis": ["LUMA", "FitLevel", "similarity_basis", "extend_outside", "pyramid_images", "mv",
+              "vm"],
+    "fitter": ["AAMFitter", "FitResult", "fit_error", "ALGORITHMS"],
+})

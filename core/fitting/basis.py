@@ -47,8 +47,8 @@ import cv2
 import numpy as np
 from scipy.ndimage import distance_transform_edt
 
-from core.shape.procrustes import Similarity
 from core.model.warp import PiecewiseAffineWarp
+from core.shape.align import Similarity
 
 __all__ = ["LUMA", "FitLevel", "similarity_basis", "extend_outside", "pyramid_images", "mv", "vm"]
 

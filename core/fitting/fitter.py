@@ -66,11 +66,11 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from core.shape.procrustes import Similarity
-from core.fitting.blas import single_threaded_blas
 from core.fitting.basis import LUMA, FitLevel, extend_outside, mv, pyramid_images, vm
+from core.fitting.blas import single_threaded_blas
 from core.model.face_model import FaceModel
 from core.model.warp import PiecewiseAffineWarp
+from core.shape.align import Similarity
 
 __all__ = ["AAMFitter", "FitResult", "fit_error", "ALGORITHMS"]
 

@@ -4,11 +4,11 @@
 Takes files on disk; gives frames as ``(H, W, 3) uint8`` RGB arrays and audio as sample arrays.
 Imports no other stage.
 """
-from core.media.atomic import atomic_open, atomic_write_bytes, atomic_write_text
-from core.media.progress import Cancelled, ProgressFn, CancelFn, Reporter, console_progress
-from core.media.video import (VideoError, VideoInfo, probe, write_video, read_audio, write_wav,
-                              VideoReader)
+from core._lazy import lazy_exports
 
-__all__ = ["atomic_open", "atomic_write_bytes", "atomic_write_text", "Cancelled", "ProgressFn",
-           "CancelFn", "Reporter", "console_progress", "VideoError", "VideoInfo", "probe",
-           "write_video", "read_audio", "write_wav", "VideoReader"]
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "atomic": ["atomic_open", "atomic_write_bytes", "atomic_write_text"],
+    "progress": ["Cancelled", "ProgressFn", "CancelFn", "Reporter", "console_progress"],
+    "video": ["VideoError", "VideoInfo", "probe", "write_video", "read_audio", "write_wav",
+              "VideoReader"],
+})

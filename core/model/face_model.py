@@ -20,12 +20,12 @@ from typing import Sequence
 
 import numpy as np
 
-from core.shape.procrustes import Similarity, generalised_procrustes, procrustes
-from core.shape.landmarks import Scheme
-from core.model.pca import PCA
 from core.media.progress import CancelFn, ProgressFn, Reporter
 from core.model.model_file import read_model_file, save_model
+from core.model.pca import PCA
 from core.model.warp import PiecewiseAffineWarp, triangulate
+from core.shape.align import Similarity, generalised_procrustes, procrustes
+from core.shape.landmarks import Scheme
 
 __all__ = ["ShapeModel", "AppearanceModel", "FaceModel", "ModelError", "check_shapes", "load_model"]
 

@@ -16,11 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from core.shape.procrustes import Similarity
 from core.media.atomic import atomic_write_bytes
-from core.shape.landmarks import Scheme, SchemeError
 from core.model.pca import PCA
 from core.model.warp import PiecewiseAffineWarp
+from core.shape.align import Similarity
+from core.shape.landmarks import Scheme, SchemeError
 
 __all__ = ["save_model", "read_model_file", "ModelFile", "ModelFormatError", "FORMAT",
            "FORMAT_VERSION"]

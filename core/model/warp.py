@@ -19,8 +19,8 @@ read-only after construction and may be shared between threads.
 """
 from __future__ import annotations
 
-import numpy as np
 import cv2
+import numpy as np
 from scipy.ndimage import distance_transform_edt
 from scipy.spatial import Delaunay, QhullError
 

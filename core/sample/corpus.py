@@ -31,17 +31,16 @@ from pathlib import Path
 
 import numpy as np
 
-from core.speech.alignment import Alignment
-from core.speech.alignment_files import write_lab, write_textgrid
-from core.sample.articulation import CONTROLS, Style, controls_at
 from core.media.atomic import atomic_write_text
-from core.sample.examples import astronaut_face
-from core.speech.alignment_files import read_words
-from core.speech.festival import synthesize_many
-from core.shape.formats import write_pts
 from core.media.progress import CancelFn, ProgressFn, Reporter
-from core.speech.sentences import load_sentences
+from core.sample.articulation import CONTROLS, Style, controls_at
+from core.sample.examples import astronaut_face
 from core.sample.talker import SyntheticTalker, head_motion
+from core.shape.formats import write_pts
+from core.speech.alignment import Alignment
+from core.speech.alignment_files import read_words, write_lab, write_textgrid
+from core.speech.festival import synthesize_many
+from core.speech.sentences import load_sentences
 
 __all__ = ["build_sample", "SampleError", "carphone_path", "LAYOUT", "FPS", "FRAME_SIZE"]
 

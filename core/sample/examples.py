@@ -13,11 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from core.shape.procrustes import Similarity
+from core.model.warp import PiecewiseAffineWarp, triangulate
+from core.sample.talker import controls_to_shape
+from core.shape.align import Similarity
 from core.shape.formats import read_pts
 from core.shape.landmarks import Scheme, ibug68
-from core.sample.talker import controls_to_shape
-from core.model.warp import PiecewiseAffineWarp, triangulate
 
 __all__ = ["REPO_ROOT", "ASTRONAUT_PTS", "astronaut_face", "perturbed_set"]
 

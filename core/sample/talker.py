@@ -14,10 +14,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from core.shape.procrustes import Similarity
+from core.model.warp import PiecewiseAffineWarp, triangulate
 from core.sample.articulation import CONTROLS
 from core.sample.mouth import draw_mouth_interior, smooth_closed_curve
-from core.model.warp import PiecewiseAffineWarp, triangulate
+from core.shape.align import Similarity
 
 __all__ = ["controls_to_shape", "SyntheticTalker", "head_motion", "inner_gap"]
 

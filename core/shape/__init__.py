@@ -4,22 +4,17 @@ CSV), similarity transforms and Procrustes alignment, annotated image folders.
 Takes landmark files and images; gives ``points : (n_points, 2) float, x then y, pixels`` with
 the scheme that names them. Stands on :mod:`core.media`.
 """
-from core.shape.landmarks import (Contour, Scheme, SchemeError, ibug68, mouth38, get_scheme,
-                                  load_scheme, BUILTIN_SCHEMES, scheme_for_point_count)
-from core.shape.formats import (LANDMARK_EXTENSIONS, LandmarkFormatError, LandmarkGroup,
-                                check_point_count, read_csv, read_landmarks, read_ljson, read_pts,
-                                write_csv, write_landmarks, write_ljson, write_pts)
-from core.shape.procrustes import (Similarity, procrustes, generalised_procrustes, GPAResult,
-                                   normalise_shape)
-from core.shape.dataset import (AnnotatedSet, DatasetError, load_annotated_folder, read_image,
-                                IMAGE_EXTENSIONS, to_scheme, project_training_data, media_source,
-                                default_training_source)
+from core._lazy import lazy_exports
 
-__all__ = ["Contour", "Scheme", "SchemeError", "ibug68", "mouth38", "get_scheme", "load_scheme",
-           "BUILTIN_SCHEMES", "scheme_for_point_count", "LANDMARK_EXTENSIONS",
-           "LandmarkFormatError", "LandmarkGroup", "check_point_count", "read_csv",
-           "read_landmarks", "read_ljson", "read_pts", "write_csv", "write_landmarks",
-           "write_ljson", "write_pts", "Similarity", "procrustes", "generalised_procrustes",
-           "GPAResult", "normalise_shape", "AnnotatedSet", "DatasetError", "load_annotated_folder",
-           "read_image", "IMAGE_EXTENSIONS", "to_scheme", "project_training_data", "media_source",
-           "default_training_source"]
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "landmarks": ["Contour", "Scheme", "SchemeError", "ibug68", "mouth38", "get_scheme",
+                  "load_scheme", "BUILTIN_SCHEMES", "scheme_for_point_count"],
+    "formats": ["LANDMARK_EXTENSIONS", "LandmarkFormatError", "LandmarkGroup",
+                "check_point_count", "read_csv", "read_landmarks", "read_ljson", "read_pts",
+                "write_csv", "write_landmarks", "write_ljson", "write_pts"],
+    "align": ["Similarity", "procrustes", "generalised_procrustes", "GPAResult",
+              "normalise_shape"],
+    "dataset": ["AnnotatedSet", "DatasetError", "load_annotated_folder", "read_image",
+                "IMAGE_EXTENSIONS", "to_scheme", "project_training_data", "media_source",
+                "default_training_source"],
+})

@@ -12,9 +12,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from core.media.progress import Reporter
 from core.shape.formats import LandmarkFormatError, read_landmarks
 from core.shape.landmarks import Scheme, get_scheme, scheme_for_point_count
-from core.media.progress import Reporter
 
 __all__ = ["AnnotatedSet", "DatasetError", "load_annotated_folder", "read_image", "IMAGE_EXTENSIONS",
            "to_scheme", "project_training_data", "media_source", "default_training_source"]

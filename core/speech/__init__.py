@@ -5,32 +5,22 @@ pocketsphinx forced alignment, the sentence list and CMUdict pronunciations.
 Takes text, or audio with its transcript; gives an :class:`Alignment` (phones and words on a
 time axis) and audio. Stands on :mod:`core.media` only.
 """
-from core.speech.phones import (PHONES, VOWELS, CONSONANTS, SILENCE, IPA, VISEMES, ALIASES,
-                                UnknownPhoneError, normalise, expand, viseme_of, is_vowel)
-from core.speech.alignment import (Segment, Word, Alignment, AlignmentError, AlignmentFormatError,
-                                   TOLERANCE)
-from core.speech.alignment_files import (read_alignment, write_alignment, read_textgrid,
-                                         write_textgrid, read_lab, write_lab, read_csv_alignment,
-                                         write_csv_alignment, read_segs_alignment, read_segs,
-                                         read_words, SegsFormatError)
-from core.speech.sentences import (Sentence, UnknownWordError, TRAIN_COUNT, DEFAULT_PATH,
-                                   load_sentences, words_of, pronounce, phone_sequence,
-                                   phone_coverage, phone_contexts, cmudict_path, load_cmudict)
-from core.speech.festival import (FestivalError, FestivalNotFoundError, INSTALL_HINT, read_wav,
-                                  scheme_string, synthesize, synthesize_many, festival_available,
-                                  check_festival)
-from core.speech.forced_align import (align, AlignmentFailed, get_decoder, SAMPLE_RATE, FRAME,
-                                      BoundaryReport, compare_boundaries, boundary_errors)
+from core._lazy import lazy_exports
 
-__all__ = ["PHONES", "VOWELS", "CONSONANTS", "SILENCE", "IPA", "VISEMES", "ALIASES",
-           "UnknownPhoneError", "normalise", "expand", "viseme_of", "is_vowel", "Segment", "Word",
-           "Alignment", "AlignmentError", "AlignmentFormatError", "TOLERANCE", "read_alignment",
-           "write_alignment", "read_textgrid", "write_textgrid", "read_lab", "write_lab",
-           "read_csv_alignment", "write_csv_alignment", "read_segs_alignment", "read_segs",
-           "read_words", "SegsFormatError", "Sentence", "UnknownWordError", "TRAIN_COUNT",
-           "DEFAULT_PATH", "load_sentences", "words_of", "pronounce", "phone_sequence",
-           "phone_coverage", "phone_contexts", "cmudict_path", "load_cmudict", "FestivalError",
-           "FestivalNotFoundError", "INSTALL_HINT", "read_wav", "scheme_string", "synthesize",
-           "synthesize_many", "festival_available", "check_festival", "align", "AlignmentFailed",
-           "get_decoder", "SAMPLE_RATE", "FRAME", "BoundaryReport", "compare_boundaries",
-           "boundary_errors"]
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "phones": ["PHONES", "VOWELS", "CONSONANTS", "SILENCE", "IPA", "VISEMES", "ALIASES",
+               "UnknownPhoneError", "normalise", "expand", "viseme_of", "is_vowel"],
+    "alignment": ["Segment", "Word", "Alignment", "AlignmentError", "AlignmentFormatError",
+                  "TOLERANCE"],
+    "alignment_files": ["read_alignment", "write_alignment", "read_textgrid", "write_textgrid",
+                        "read_lab", "write_lab", "read_csv_alignment", "write_csv_alignment",
+                        "read_segs_alignment", "read_segs", "read_words", "SegsFormatError"],
+    "sentences": ["Sentence", "UnknownWordError", "TRAIN_COUNT", "DEFAULT_PATH",
+                  "load_sentences", "words_of", "pronounce", "phone_sequence", "phone_coverage",
+                  "phone_contexts", "cmudict_path", "load_cmudict"],
+    "festival": ["FestivalError", "FestivalNotFoundError", "INSTALL_HINT", "read_wav",
+                 "scheme_string", "synthesize", "synthesize_many", "festival_available",
+                 "check_festival"],
+    "forced_align": ["align", "AlignmentFailed", "get_decoder", "SAMPLE_RATE", "FRAME",
+                     "BoundaryReport", "compare_boundaries", "boundary_errors"],
+})

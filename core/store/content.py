@@ -24,8 +24,8 @@ from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 import numpy as np
 
-from core.speech.alignment import Alignment, Segment, Word
 from core.media.atomic import atomic_write_bytes
+from core.speech.alignment import Alignment, Segment, Word
 from core.store.records import (CodebookRow, ImportSummary, Media, ModelRow, StoreError, TrackRow,
                                 arrays_hash)
 
@@ -139,8 +139,8 @@ class ProjectContent:
 
     def read_frame(self, media: str | int | Media, i: int) -> np.ndarray:
         """Frame ``i`` as (H, W, 3) uint8 RGB; the last few videos used stay open."""
-        from core.shape.dataset import DatasetError, read_image
         from core.media.video import VideoError, VideoReader
+        from core.shape.dataset import DatasetError, read_image
         m = media if isinstance(media, Media) else self.get_media(media)
         if not 0 <= int(i) < m.n_frames:
             raise StoreError(f"{self.directory}: media {m.name!r} has no frame {i} "
@@ -203,8 +203,8 @@ class ProjectContent:
     def add_model(self, model: Any, name: str, *, metadata: dict | None = None) -> ModelRow:
         """Store a FaceModel, or a model ``.npz`` path (checked by loading it), as ``name``.
         ``metadata`` defaults to the model's own."""
-        from core.model.model_file import ModelFormatError, save_model
         from core.model.face_model import load_model
+        from core.model.model_file import ModelFormatError, save_model
         if self._q("SELECT 1 FROM models WHERE name = ?", (name,)):
             raise StoreError(f"{self.directory}: a model named {name!r} already exists")
         tmp = None
@@ -243,8 +243,8 @@ class ProjectContent:
 
     def load_model(self, row: ModelRow | str | int) -> FaceModel:
         """The :class:`core.model.FaceModel` of a stored model."""
-        from core.model.model_file import ModelFormatError
         from core.model.face_model import load_model
+        from core.model.model_file import ModelFormatError
         row = row if isinstance(row, ModelRow) else self.get_model(row)
         try:
             return load_model(self._array_file(row.file_hash))

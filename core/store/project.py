@@ -40,8 +40,8 @@ from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
 
-from core.store.records import Media, StoreError
 from core.store.content import ProjectContent
+from core.store.records import Media, StoreError
 
 __all__ = ["Project", "LandmarkSet", "SCHEMA_VERSION", "MIGRATIONS", "OCCLUDED", "FIXED",
            "DB_NAME", "ARRAYS_DIR", "KINDS", "PROVENANCE_KIND", "BUSY_TIMEOUT_S", "CHUNK"]

@@ -58,11 +58,11 @@ from typing import Callable
 
 import numpy as np
 
+from core.media.atomic import atomic_write_bytes
+from core.media.progress import CancelFn, ProgressFn, Reporter
 from core.speech.alignment import Alignment, Segment, Word
 from core.speech.alignment_files import read_textgrid
-from core.media.atomic import atomic_write_bytes
 from core.speech.phones import IPA, PHONES, SILENCE, normalise
-from core.media.progress import CancelFn, ProgressFn, Reporter
 from core.synthesis.trajectory import Trajectory
 
 __all__ = ["Codebook", "CodebookError", "Observations", "build_codebook", "truth_landmarks",
@@ -320,8 +320,8 @@ def _sha256(path: Path) -> str:
 
 def _model(project: Path, rep: Reporter):
     """``PROJECT/model.npz``, or one trained on ``PROJECT/annotated`` and saved there."""
-    from core.shape.dataset import load_annotated_folder
     from core.model.face_model import FaceModel
+    from core.shape.dataset import load_annotated_folder
 
     path = project / "model.npz"
     if path.exists():

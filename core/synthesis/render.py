@@ -23,9 +23,9 @@ from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
-from core.shape.procrustes import Similarity
 from core.media.atomic import atomic_open
 from core.media.progress import CancelFn, ProgressFn, Reporter
+from core.shape.align import Similarity
 
 __all__ = ["RenderError", "pose_track", "render_frames", "render_video", "write_png_frames",
            "write_trajectory_csv", "background_frames", "utterance_phones", "make_video",
@@ -81,7 +81,7 @@ def background_frames(background, n: int) -> Iterator[np.ndarray]:
 
 def _extent(model, params: np.ndarray, n_shape: int, poses: np.ndarray) -> tuple[int, int]:
     """(H, W), even, covering the landmarks of every frame plus a margin of 3 px."""
-    from core.synthesis.evaluate import landmark_track
+    from core.synthesis.evaluation import landmark_track
 
     lm = landmark_track(model, params[:, :n_shape], poses)
     hi = np.nanmax(lm.reshape(-1, 2), axis=0) if lm.size else np.zeros(2)
@@ -118,8 +118,8 @@ def render_frames(model, params: np.ndarray, *, n_shape: int | None = None, pose
     bgs = background_frames(background, n) if background is not None else None
     if bgs is None and size is None:
         size = _extent(model, params, k, poses)
-    from core.synthesis.evaluate import landmark_track
     from core.model.face_model import _rgb
+    from core.synthesis.evaluation import landmark_track
 
     pca, warp = model.appearance.pca, model.appearance.warp
     for c0 in range(0, n, _CHUNK):  # model.render, with Eq. 1-2 evaluated a chunk at a time
@@ -234,8 +234,8 @@ def open_background(path):
     """A background for :func:`render_frames` from a file: an image (``.png``, ``.jpg``, ...)
     as one (H, W, 3) uint8 frame, else a video (checked readable here, read when rendering).
     :class:`RenderError` naming the file if it is neither."""
-    from core.shape.dataset import DatasetError, read_image
     from core.media.video import VideoError, probe
+    from core.shape.dataset import DatasetError, read_image
 
     p = Path(path)
     if not p.is_file():
@@ -268,8 +268,8 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
     import tempfile
     import time
 
-    from core.synthesis.codebook import Codebook
     from core.model.face_model import FaceModel
+    from core.synthesis.codebook import Codebook
     from core.synthesis.unit_selection import synthesize_parameters
 
     project, rep = Path(project_dir), Reporter(progress, cancel)

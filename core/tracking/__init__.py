@@ -6,15 +6,13 @@ and resumable.
 Takes a project's media and a model (:mod:`core.store`, :mod:`core.fitting`); gives per-frame
 landmarks, parameters and flags, stored as predicted landmark sets and tracks.
 """
-from core.tracking.tracker import (HIGH_ERROR, OUTLIER, JUMP, REINIT, FAILED, RETRIED, FLAG_NAMES,
-                                   CHECKS, TrackSettings, Thresholds, TrackResult, Tracker,
-                                   mahalanobis, chi2_quantile, suggest_frames, mean_pose_start)
-from core.tracking.learn import learn_thresholds, model_sources, MAX_LEARNING_FRAMES
-from core.tracking.batch import (track_media, track_range, TrackSummary, load_track, run_batch,
-                                 run_chunk, plan_chunks, coverage, TrackError)
+from core._lazy import lazy_exports
 
-__all__ = ["HIGH_ERROR", "OUTLIER", "JUMP", "REINIT", "FAILED", "RETRIED", "FLAG_NAMES", "CHECKS",
-           "TrackSettings", "Thresholds", "TrackResult", "Tracker", "mahalanobis", "chi2_quantile",
-           "suggest_frames", "mean_pose_start", "learn_thresholds", "model_sources",
-           "MAX_LEARNING_FRAMES", "track_media", "track_range", "TrackSummary", "load_track",
-           "run_batch", "run_chunk", "plan_chunks", "coverage", "TrackError"]
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "tracker": ["HIGH_ERROR", "OUTLIER", "JUMP", "REINIT", "FAILED", "RETRIED", "FLAG_NAMES",
+                "CHECKS", "TrackSettings", "Thresholds", "TrackResult", "Tracker", "mahalanobis",
+                "chi2_quantile", "suggest_frames", "mean_pose_start"],
+    "learn": ["learn_thresholds", "model_sources", "MAX_LEARNING_FRAMES"],
+    "batch": ["track_media", "track_range", "TrackSummary", "load_track", "run_batch",
+              "run_chunk", "plan_chunks", "coverage", "TrackError"],
+})

@@ -38,12 +38,12 @@ from typing import Mapping
 import numpy as np
 
 from core.fitting.fitter import AAMFitter
-from core.model.face_model import FaceModel
 from core.media.progress import CancelFn, Cancelled, ProgressFn, Reporter
-from core.tracking.tracker import (CHECKS, FAILED, FLAG_NAMES, Thresholds, Tracker, TrackSettings,
-                                   mean_pose_start)
+from core.model.face_model import FaceModel
 from core.shape.dataset import media_source
 from core.tracking.learn import _annotated_rows, learn_thresholds, model_sources
+from core.tracking.tracker import (CHECKS, FAILED, FLAG_NAMES, Thresholds, Tracker, TrackSettings,
+                                   mean_pose_start)
 
 __all__ = ["track_media", "track_range", "TrackSummary", "load_track", "run_batch", "run_chunk",
            "plan_chunks", "coverage", "TrackError"]
@@ -351,6 +351,7 @@ def _execute(tasks, args, workers: int, scheduler: str | None, rep: Reporter, to
     else:
         import multiprocessing
         from concurrent.futures import as_completed
+
         from core.fitting.blas import pin_process  # one BLAS thread per worker process
         pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
                                    initializer=pin_process)

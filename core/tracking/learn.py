@@ -8,12 +8,12 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from core.shape.procrustes import Similarity
-from core.shape.dataset import media_source
-from core.fitting.fitter import AAMFitter
 from core.fitting.basis import LUMA
-from core.model.face_model import FaceModel
+from core.fitting.fitter import AAMFitter
 from core.media.progress import CancelFn, ProgressFn, Reporter
+from core.model.face_model import FaceModel
+from core.shape.align import Similarity
+from core.shape.dataset import media_source
 from core.tracking.tracker import Thresholds, TrackSettings, chi2_quantile
 
 __all__ = ["learn_thresholds", "model_sources", "MAX_LEARNING_FRAMES"]

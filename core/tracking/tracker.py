@@ -66,11 +66,11 @@ import cv2
 import numpy as np
 from scipy.special import gammaincinv
 
-from core.shape.procrustes import Similarity
 from core.fitting.blas import single_threaded_blas
 from core.fitting.fitter import AAMFitter, FitResult
-from core.model.face_model import FaceModel
 from core.media.progress import CancelFn, ProgressFn, Reporter
+from core.model.face_model import FaceModel
+from core.shape.align import Similarity
 
 __all__ = ["HIGH_ERROR", "OUTLIER", "JUMP", "REINIT", "FAILED", "RETRIED", "FLAG_NAMES",
            "CHECKS", "TrackSettings", "Thresholds", "TrackResult", "Tracker", "mahalanobis",

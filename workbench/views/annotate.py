@@ -13,7 +13,7 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore, QtWidgets
 
-from core.shape.landmarks import get_scheme
+from core.shape import get_scheme
 from workbench.commands import LandmarkState, SetLandmarksCommand, state_of
 from workbench.items import FIXED, OCCLUDED, LandmarkOverlay
 from workbench.seekbar import SeekBar
@@ -430,7 +430,7 @@ class AnnotateView(QtWidgets.QWidget):
             return
         fixed = (st.flags & FIXED).astype(bool)
         try:
-            from core.fitting.fitter import AAMFitter
+            from core.fitting import AAMFitter
         except ImportError:
             AAMFitter = None
         if AAMFitter is not None:
@@ -461,7 +461,7 @@ class AnnotateView(QtWidgets.QWidget):
 
     def import_file(self, path: str) -> bool:
         """Import one landmark file onto the current frame; a bad file changes nothing."""
-        from core.shape.formats import LandmarkFormatError, check_point_count, read_landmarks
+        from core.shape import LandmarkFormatError, check_point_count, read_landmarks
 
         try:
             pts = read_landmarks(path)
@@ -501,7 +501,7 @@ class AnnotateView(QtWidgets.QWidget):
 
     def export(self, path: str, all_frames: bool = False) -> int:
         """Write this frame's landmarks to ``path``, or every annotated frame into a folder."""
-        from core.shape.formats import write_landmarks, write_ljson
+        from core.shape import write_landmarks, write_ljson
 
         m, p = self.session.media, self.session.project
         frames = p.annotated_frames(m.id) if all_frames else [self.session.frame]

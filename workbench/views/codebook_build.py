@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from core.media.progress import Reporter
+from core.media import Reporter
 from workbench.jobs import Job, error_text
 
 __all__ = ["build_job", "CodebookBuildMixin", "CODEBOOK_FILE"]
@@ -28,7 +28,7 @@ def build_job(directory, out_name: str = "codebook.npz", build=None, parent=None
     out = directory / out_name
 
     def work(progress, cancel):
-        from core.synthesis.codebook import build_codebook
+        from core.synthesis import build_codebook
 
         rep = Reporter(progress, cancel)
         cb = (build or build_codebook)(directory, progress=rep.sub(0.0, 0.97).step, cancel=cancel)

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from core.speech.phones import SILENCE
+from core.speech import SILENCE
 from workbench.jobs import error_text
 
 __all__ = ["CodebookNavigationMixin", "MAX_THUMBNAILS"]

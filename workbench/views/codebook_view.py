@@ -25,12 +25,12 @@ from pathlib import Path
 import numpy as np
 from PySide6 import QtCore, QtWidgets
 
-from core.speech.phones import IPA, VISEMES, viseme_of
+from core.speech import IPA, VISEMES, viseme_of
+from workbench.jobs import Job, error_text
 from workbench.views.codebook_build import CODEBOOK_FILE, CodebookBuildMixin
 from workbench.views.codebook_navigation import MAX_THUMBNAILS, CodebookNavigationMixin
 from workbench.views.codebook_panels import (HeatmapPanel, PairPlot, PhonemePanel, RankTable,
                                              SentencePanel)
-from workbench.jobs import Job, error_text
 
 __all__ = ["CodebookView", "CODEBOOK_FILE", "NO_PROJECT_TEXT", "no_codebook_text",
            "viseme_order", "MAX_THUMBNAILS"]
@@ -200,7 +200,7 @@ class CodebookView(CodebookNavigationMixin, CodebookBuildMixin, QtWidgets.QWidge
     def load(self, path=None) -> bool:
         """Read ``path`` (default ``PROJECT/codebook.npz``) and show it; False (with a message
         in the view and the status bar, the view emptied) if absent or unreadable."""
-        from core.synthesis.codebook import Codebook
+        from core.synthesis import Codebook
 
         path = Path(path) if path is not None else self.codebook_path()
         self.build_button.setEnabled(self.thread is None and self.session.project is not None)

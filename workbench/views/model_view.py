@@ -14,7 +14,7 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore, QtWidgets
 
-from core.shape.procrustes import Similarity
+from core.shape import Similarity
 from workbench.views.train_worker import (TrainPanel, TrainSettings, check_animation_path,
                                           show_error, sweep_values, write_animation, write_png)
 

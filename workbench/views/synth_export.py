@@ -47,7 +47,7 @@ class SynthExportMixin:
             return None
         if path.suffix.lower() != ".mp4":
             path = path.with_suffix(".mp4")
-        from core.synthesis.render import render_video
+        from core.synthesis import render_video
 
         utt, model, size = self.utterance, self.model, self.frame_size()
 
@@ -65,7 +65,7 @@ class SynthExportMixin:
         folder = self._export_target(folder, "Export PNG frames into a folder", "", True)
         if folder is None or self.utterance is None:
             return None
-        from core.synthesis.render import write_png_frames
+        from core.synthesis import write_png_frames
 
         frames = self.utterance.frames
 
@@ -81,7 +81,7 @@ class SynthExportMixin:
         path = self._export_target(path, "Export trajectory CSV", "CSV (*.csv)")
         if path is None or self.utterance is None:
             return None
-        from core.synthesis.render import write_trajectory_csv
+        from core.synthesis import write_trajectory_csv
 
         res = self.utterance.result
 

@@ -27,7 +27,7 @@ class SynthLoadingMixin:
     def load(self, directory=None) -> bool:
         """Read ``directory``'s (default: the session project's) codebook and its model;
         False, with the reason in the view, if either is missing or unreadable."""
-        from core.synthesis.codebook import Codebook
+        from core.synthesis import Codebook
 
         if self.job is not None and self._job_kind == "synthesis":
             self.job.cancel()
@@ -72,7 +72,7 @@ class SynthLoadingMixin:
     def _resolve_model(self) -> bool:
         """The model the codebook's parameters belong to: PROJECT/model.npz, else the store's
         latest (session.model), whichever has the codebook's shape and appearance counts."""
-        from core.model.face_model import load_model
+        from core.model import load_model
 
         cb = self.codebook
         k, K = cb.n_shape, len(cb.scale)

@@ -11,7 +11,7 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore, QtGui, QtWidgets
 
-from core.speech.phones import SILENCE
+from core.speech import SILENCE
 from workbench.views.codebook_panels import TierItem
 
 __all__ = ["PreviewPanel", "TrajectoryPanel", "UnitsTable", "context_text"]

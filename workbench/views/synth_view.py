@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 from PySide6 import QtCore, QtWidgets
 
-from core.synthesis.utterance import Utterance, compute_utterance, reweight_codebook
+from core.synthesis import Utterance, compute_utterance, reweight_codebook
 from workbench.jobs import Job
 from workbench.views.synth_export import SynthExportMixin
 from workbench.views.synth_layout import SynthLayoutMixin

@@ -134,7 +134,7 @@ class TrackView(AnnotateView):
         if m is None or p is None:
             self.seekbar.set_metric(None)
             return
-        from core.tracking.batch import load_track
+        from core.tracking import load_track
 
         self.arrays = load_track(p, m)  # every stored chunk of the latest model, merged
         if self.arrays is None:
@@ -205,7 +205,7 @@ class TrackView(AnnotateView):
             return
         if self.jobs.busy():
             return
-        from core.tracking.batch import track_media
+        from core.tracking import track_media
 
         directory, name = p.directory, m.name
         row = self.session.model_row          # the current model (None: the latest stored)
@@ -239,7 +239,7 @@ class TrackView(AnnotateView):
         if not np.isfinite(st.points).all():
             self.session.status.emit("Refitting needs every point placed")
             return
-        from core.fitting.fitter import AAMFitter
+        from core.fitting import AAMFitter
 
         if getattr(self, "_fitter_for", None) is not model:
             self._fitter, self._fitter_for = AAMFitter(model), model

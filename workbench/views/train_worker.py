@@ -24,11 +24,9 @@ import numpy as np
 from PIL import Image
 from PySide6 import QtCore, QtWidgets
 
-from core.media.atomic import atomic_write_bytes
-from core.shape.dataset import project_training_data, to_scheme
-from core.shape.landmarks import get_scheme
-from core.model.face_model import FaceModel, ModelError
-from core.media.progress import Reporter
+from core.media import Reporter, atomic_write_bytes
+from core.model import FaceModel, ModelError
+from core.shape import get_scheme, project_training_data, to_scheme
 from workbench.jobs import Job, error_text
 
 __all__ = ["TrainSettings", "train", "train_job", "TrainPanel", "show_error", "sweep_values",
@@ -73,7 +71,7 @@ def write_animation(path, frames: list[np.ndarray], fps: float = 25.0) -> Path:
     """Frames (H, W, 3) uint8 to a looping GIF (PIL) or an H.264 mp4 (core.export), chosen by
     the extension; written atomically either way."""
     if check_animation_path(path) == ".mp4":
-        from core.media.video import write_video
+        from core.media import write_video
         write_video(path, frames, fps)
     else:
         buf = io.BytesIO()
@@ -232,7 +230,7 @@ class TrainPanel(QtWidgets.QGroupBox):
         media = getattr(self.session, "media", None)
         if (media is not None and hasattr(project, "annotated_frames")
                 and len(project.annotated_frames(media.id))):
-            from core.shape.dataset import media_source
+            from core.shape import media_source
 
             source = media_source(media)  # the talker on screen, if annotated
         self.thread = train_job(settings, None if data else project, data, source, self)

@@ -335,8 +335,8 @@ def evaluate(codebook, model, *, project_dir=None, n_values: Sequence[int] = (1,
 
 def evaluate_project(project_dir, **kwargs) -> Evaluation:
     """:func:`evaluate` on ``PROJECT/codebook.npz`` and ``PROJECT/model.npz``."""
-    from core.synthesis.codebook import Codebook
     from core.model.face_model import FaceModel
+    from core.synthesis.codebook import Codebook
 
     project = Path(project_dir)
     for f in ("codebook.npz", "model.npz"):

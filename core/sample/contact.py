@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from core.speech.alignment_files import read_textgrid
 from core.sample.articulation import CONTROLS
+from core.speech.alignment_files import read_textgrid
 from core.speech.phones import IPA
 
 __all__ = ["CATEGORIES", "contact_sheet"]

@@ -1,0 +1,190 @@
+"""Synthesis commands: ``workbench codebook`` (the codebook and Table 1), ``workbench synth``
+(a video from text, phones or audio), ``workbench eval`` (held-out sentences against baselines).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from workbench.cli.common import CommandError, progress_bar
+
+
+def add_codebook(sub) -> None:
+    """``workbench codebook``."""
+    cb = sub.add_parser("codebook", help="build the synthesis codebook of a sample project "
+                        "(PROJECT/codebook.npz) and print the phoneme similarities (Table 1)")
+    cb.add_argument("project", help="sample project folder (with project.json)")
+    cb.add_argument("--samples", type=int, default=5,
+                    help="samples per phone sub-trajectory, N in Eq. 3 (default 5)")
+    cb.add_argument("--shape-weight", type=float, default=0.5,
+                    help="share of the parameter weights w given to shape (default 0.5)")
+    cb.add_argument("--gamma", type=float,
+                    help="gamma of Eq. 4 (default: ln 2 / median distance)")
+    cb.add_argument("--v-statistic", choices=("variance", "sd", "none"), default="sd",
+                    help="context weight v from the sd of the areas (default), their variance "
+                         "(the paper's wording), or none (v = 1)")
+    cb.add_argument("--json", action="store_true")
+    cb.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    cb.set_defaults(func=cmd_codebook)
+
+
+def _register_codebook(project: Path, path: Path, cb) -> None:
+    """Keep the codebook in the project store too (arrays by content hash, settings)."""
+    from core.store import Project
+
+    if not Project.is_project(project):
+        return
+    import time as _time
+
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    with Project.open(project) as p:
+        p.add_codebook(f"codebook-{_time.strftime('%Y%m%d-%H%M%S')}", arrays,
+                       settings=dict(cb.settings))
+
+
+def cmd_codebook(args) -> int:
+    from core.media import VideoError
+    from core.speech import AlignmentFormatError, UnknownPhoneError
+    from core.synthesis import CodebookError, build_codebook
+
+    project = Path(args.project)
+    out = project / "codebook.npz"
+    try:
+        cb = build_codebook(project, n_samples=args.samples, shape_weight=args.shape_weight,
+                            gamma=args.gamma, v_statistic=args.v_statistic,
+                            progress=progress_bar(args))
+        cb.save(out)
+    except (CodebookError, AlignmentFormatError, UnknownPhoneError, VideoError) as exc:
+        raise CommandError(str(exc)) from None
+    _register_codebook(project, out, cb)
+    summary, table = cb.summary(), cb.table(3)
+    if args.json:
+        print(json.dumps({"codebook": str(out), **summary, "table": table}, indent=1))
+        return 0
+    print(f"codebook: {out}")
+    print(f"{summary['sentences']} sentences ({summary['train']} train), {summary['frames']} "
+          f"frames, {summary['observations']} observations, {summary['phonemes']} phonemes; "
+          f"{summary['parameters']['shape']} shape + {summary['parameters']['appearance']} "
+          f"appearance parameters; gamma {cb.gamma:.4g}")
+    for note in cb.notes:
+        print(f"note: {note}")
+    print((f"{'phoneme':<12}" + "".join(f"{'rank ' + str(r):<19}" for r in (1, 2, 3))).rstrip())
+    for row in table:
+        cells = "".join(f"{c['phone']:<4} {c['ipa']:<4} {c['score']:.3f}    " for c in row["ranks"])
+        print(f"{row['phone']:<4} {row['ipa']:<7}{cells}".rstrip())
+    return 0
+
+
+def smoothing_arg(text: str):
+    """``gcv`` | ``off`` | a float lam (frames^3) for ``--smoothing``."""
+    if text in ("gcv", "off"):
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected gcv, off or a number, got {text!r}") from None
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"the smoothing weight must be >= 0, got {text}")
+    return value
+
+
+def add_synth(sub) -> None:
+    """``workbench synth``."""
+    sy = sub.add_parser("synth", help="synthesise a talking-face video (Section 4) from text, "
+                        "a phone file, or audio with its transcript")
+    sy.add_argument("project", help="sample project folder with codebook.npz and model.npz")
+    src = sy.add_mutually_exclusive_group(required=True)
+    src.add_argument("--text", help="text to speak (Festival gives the phones and the audio)")
+    src.add_argument("--phones", metavar="FILE",
+                     help="phones with durations: HTK .lab, TextGrid, .csv or Festival .segs")
+    src.add_argument("--transcript", help="words of --audio (pocketsphinx forced alignment)")
+    sy.add_argument("--audio", metavar="WAV",
+                    help="soundtrack: with --transcript (aligned) or --phones (as it is)")
+    sy.add_argument("-o", "--output", required=True, metavar="OUT.mp4")
+    sy.add_argument("--n", type=int, default=3, help="N best examples blended (default 3)")
+    sy.add_argument("--context", type=int, default=1, help="context width C of Eq. 5 (default 1)")
+    sy.add_argument("--smoothing", type=smoothing_arg, default="gcv",
+                    help="gcv (default), off, or a spline weight lam (frames^3)")
+    sy.add_argument("--csv", metavar="FILE", help="also write the parameter trajectory as CSV")
+    sy.add_argument("--background", metavar="FILE",
+                    help="composite the face into this video or image (default: black) at "
+                         "the talker's mean pose")
+    sy.add_argument("--json", action="store_true")
+    sy.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    sy.set_defaults(func=cmd_synth)
+
+
+def cmd_synth(args) -> int:
+    from core.media import VideoError
+    from core.speech import (AlignmentFailed, AlignmentFormatError, UnknownPhoneError,
+                             UnknownWordError)
+    from core.synthesis import CodebookError, RenderError, SynthError, make_video
+
+    try:
+        summary = make_video(args.project, args.output, text=args.text, phones=args.phones,
+                             audio=args.audio, transcript=args.transcript, n_best=args.n,
+                             context=args.context, smoothing=args.smoothing, csv_path=args.csv,
+                             background=args.background,
+                             progress=progress_bar(args))
+    except (RenderError, SynthError, CodebookError, VideoError, AlignmentFormatError,
+            UnknownPhoneError, UnknownWordError, AlignmentFailed, ValueError) as exc:
+        raise CommandError(str(exc)) from None
+    if args.json:
+        print(json.dumps(summary, indent=1))
+        return 0
+    print(f"wrote {summary['output']}: {summary['frames']} frames at {summary['fps']:g} fps, "
+          f"{summary['duration']:.2f} s, {'with' if summary['audio'] else 'no'} audio "
+          f"(phones from {summary['source']})")
+    print(f"phones: {summary['phones']}")
+    for note in summary["notes"]:
+        print(f"note: {note}")
+    t = summary["ms"]
+    print(f"time: input {t['input']:.0f} ms, synthesis {t['synthesis']:.1f} ms, "
+          f"render + encode {t['render_and_encode']:.0f} ms")
+    return 0
+
+
+def add_eval(sub) -> None:
+    """``workbench eval``."""
+    ev = sub.add_parser("eval", help="objective evaluation on the held-out sentences against "
+                        "baselines (random, viseme lookup, Cohen-Massaro)")
+    ev.add_argument("project", help="sample project folder with codebook.npz and model.npz")
+    ev.add_argument("--n", type=int, nargs="+", default=[1, 3, 5],
+                    help="values of N to evaluate (default 1 3 5)")
+    ev.add_argument("--context", type=int, default=1)
+    ev.add_argument("--smoothing", type=smoothing_arg, default="gcv")
+    ev.add_argument("--seed", type=int, default=0, help="seed of the random baseline")
+    ev.add_argument("--json", action="store_true")
+    ev.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    ev.set_defaults(func=cmd_eval)
+
+
+def cmd_eval(args) -> int:
+    from core.synthesis import CodebookError, EvaluationError, evaluate_project
+
+    try:
+        ev = evaluate_project(args.project, n_values=tuple(args.n), context=args.context,
+                              smoothing=args.smoothing, seed=args.seed,
+                              progress=progress_bar(args))
+    except (EvaluationError, CodebookError) as exc:
+        raise CommandError(str(exc)) from None
+    if args.json:
+        print(ev.to_json())
+        return 0
+    s = ev.settings
+    print(f"{s['held_out']} held-out sentences, codebook of {s['train_sentences']} training "
+          f"sentences ({s['observations']} observations); context {s['context']}, smoothing "
+          f"{s['smoothing']}; parameters in sd units, lm = lip landmark distance / mouth width")
+    print(ev.table())
+    for n in args.n:
+        lost = [f"{b} on {m}" for b in ("random", "viseme", "dominance")
+                for m in ("rmse", "r", "lm") if not ev.beats(f"N={n}", b, m)]
+        print(f"N={n}: " + ("beats every baseline on RMSE, r and lm" if not lost
+                            else "does not beat " + ", ".join(lost)))
+    for note in ev.notes:
+        print(f"note: {note}")
+    return 0

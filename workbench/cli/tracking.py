@@ -1,0 +1,69 @@
+"""``workbench track``: track a project's media with its model, in worker processes or on a
+Dask cluster, resuming what is stored.
+"""
+from __future__ import annotations
+
+import json
+
+from workbench.cli.common import CommandError, progress_bar
+
+
+def add_track(sub) -> None:
+    """``workbench track``."""
+    tr = sub.add_parser("track", help="track the project's media with its latest model "
+                        "(predicted landmarks and a track per media; resumes what is stored)")
+    tr.add_argument("project", help="a project folder (or a sample folder, imported first)")
+    tr.add_argument("--media", action="append", metavar="NAME",
+                    help="track this media (repeatable; default every media of the "
+                         "model's talker)")
+    tr.add_argument("--model", help="model name or id (default the latest stored)")
+    tr.add_argument("--workers", type=int, default=1,
+                    help="parallel processes (default 1; not used with --scheduler)")
+    tr.add_argument("--scheduler", metavar="ADDRESS",
+                    help="run the tasks on this Dask distributed scheduler instead")
+    tr.add_argument("--chunk-frames", type=int,
+                    help="frames per task and resume unit (default 1000)")
+    tr.add_argument("--force", action="store_true", help="re-track media already tracked")
+    tr.add_argument("--suggest", type=int, default=0, metavar="K",
+                    help="also list the K frames of each tracked media most worth review")
+    tr.add_argument("--json", action="store_true", help="print the summary as JSON")
+    tr.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    tr.set_defaults(func=cmd_track)
+
+
+def cmd_track(args) -> int:
+    from core.tracking import TrackError, run_batch
+
+    settings = {"chunk_frames": args.chunk_frames} if args.chunk_frames else None
+    try:
+        summary = run_batch(args.project, media=args.media, model=args.model,
+                            settings=settings, workers=args.workers, scheduler=args.scheduler,
+                            force=args.force, progress=progress_bar(args))
+    except TrackError as exc:
+        raise CommandError(str(exc)) from None
+    if args.suggest:
+        from core.store import Project
+        from core.tracking import load_track, suggest_frames
+
+        with Project.open(args.project) as project:
+            for name, m in summary["media"].items():
+                a = load_track(project, name, model=summary["model_id"])
+                m["suggested"] = [] if a is None else [
+                    {"frame": f, "why": why, "score": round(sc, 3)}
+                    for f, why, sc in suggest_frames(a, k=args.suggest, min_gap=3)]
+    if args.json:
+        print(json.dumps(summary, indent=1))
+    else:
+        tot = summary["totals"]
+        print(f"model {summary['model']}: {tot['frames']} frames of {tot['media_tracked']} media "
+              f"in {tot['tracking_wall_seconds']} s ({tot['fps']} frames/s, "
+              f"{summary['workers']} workers), {tot['flagged_frames']} flagged; skipped "
+              f"{tot['media_skipped']} already tracked")
+        for name, m in summary["media"].items():
+            print(f"  {name:<12} {m['frames']:6d} frames {m['fps']:8.1f} fps  "
+                  f"flagged {m['flagged_frames']:4d}  mean error {m['mean_error']}")
+            for sg in m.get("suggested", []):
+                print(f"      review frame {sg['frame']:5d}: {sg['why']} ({sg['score']:.2f})")
+        for e in summary["errors"]:
+            print(f"  error: {e['media']} {e['start']}-{e['stop']}: {e['error']}")
+    return 1 if summary["errors"] else 0
