@@ -1,4 +1,4 @@
-"""Tests for core.export: writing H.264/AAC mp4, probing, audio, exact random frame access."""
+"""Tests for core.media.video: writing H.264/AAC mp4, probing, audio, exact random frame access."""
 from __future__ import annotations
 
 import os
@@ -260,3 +260,22 @@ def test_cancel_and_progress(tmp_path):
     write_video(path, list(grey_frames(20)), 25, progress=lambda f, m: fractions.append(f))
     assert fractions == sorted(fractions) and fractions[-1] == 1.0 and len(fractions) >= 20
     assert path.exists() and os.listdir(tmp_path) == ["cancelled.mp4"]
+
+
+GRID = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "grid-s1")
+
+
+@pytest.mark.skipif(not os.path.isdir(GRID), reason="../shared/grid-s1 (GRID corpus) not here")
+@pytest.mark.parametrize("clip", ["bbaf3s", "bbal7s", "swwv6n"])
+def test_random_access_is_exact_on_grid_mpeg1(clip):
+    """GRID's MPEG-1 program streams (a real talker; GRID corpus, CC BY 4.0): a seek to a
+    keyframe's exact timestamp lands one GOP late, so frames 0-11 were once undecodable. Every
+    frame read in a shuffled order equals the sequential decode."""
+    path = os.path.join(GRID, f"{clip}.mpg")
+    with av.open(path) as c:
+        seq = [f.to_ndarray(format="rgb24") for f in c.decode(c.streams.video[0])]
+    order = np.random.default_rng(0).permutation(len(seq))
+    with VideoReader(path) as r:
+        assert len(r) == len(seq) >= 74
+        for i in [0, 11, 12, len(seq) - 1, *order]:
+            assert np.array_equal(r.frame(int(i)), seq[i]), f"{clip} frame {i}"

@@ -35,6 +35,7 @@ from core.media.progress import CancelFn, ProgressFn, Reporter
 __all__ = ["VideoError", "VideoInfo", "probe", "write_video", "read_audio", "write_wav",
            "VideoReader"]
 
+_COUNTED = frozenset({"mpeg", "mpegts", "mpegvideo", "mpeg1video", "m2v"})
 _MP4_FAMILY = ("mov", "mp4")
 _AAC_RATES = (96000, 88200, 64000, 48000, 44100, 32000, 24000, 22050, 16000, 12000, 11025, 8000,
               7350)
@@ -244,7 +245,7 @@ def write_video(path: Union[str, os.PathLike], frames: Iterable[np.ndarray],
         otherwise resampled to 48 kHz.
     crf : x264 constant rate factor (0 lossless .. 51; 18 is visually lossless).
     keyframe_interval : maximum GOP length in frames; bounds the cost of a random seek.
-    progress, cancel : see :mod:`core.progress`; ``cancel()`` is polled every frame.
+    progress, cancel : see :mod:`core.media.progress`; ``cancel()`` is polled every frame.
     n_frames : expected frame count, for progress (defaults to ``len(frames)`` if it has one).
     preset : x264 preset; ``"veryfast"`` is ~0.7 ms per 256x256 frame on 2 cores. Audio uses
         FFmpeg's native AAC encoder with ``aac_coder=fast`` (2.5x faster than the default
@@ -252,7 +253,7 @@ def write_video(path: Union[str, os.PathLike], frames: Iterable[np.ndarray],
 
     Returns the :class:`VideoInfo` of the written file. Raises :class:`VideoError` if a frame
     has the wrong shape, dtype or size (the message names its index) or there are no frames;
-    :class:`core.progress.Cancelled` if ``cancel()`` returned True.
+    :class:`core.media.Cancelled` if ``cancel()`` returned True.
     """
     path = Path(path)
     rep = Reporter(progress, cancel)
@@ -365,6 +366,10 @@ class VideoReader:
             self._pts = [packets[k][0] for k in order]
             self._index = {p: i for i, p in enumerate(self._pts)}
             self._keys = [i for i, k in enumerate(order) if packets[k][1]] or [0]
+            self._key_set = frozenset(self._keys)
+            self._key_pts = [self._pts[k] for k in self._keys]
+            # MPEG program / transport streams: decoded timestamps are not trusted after a seek
+            self._counting_container = self._container.format.name.split(",")[0] in _COUNTED
             self.info = _info(self._container, self.path, n_frames=len(self._pts))
         except BaseException as exc:
             self._container.close()
@@ -372,6 +377,7 @@ class VideoReader:
                 raise VideoError(f"{self.path}: not a readable video ({exc})") from exc
             raise
         self._decoder: Optional[Iterator] = None
+        self._counting: Optional[bool] = None
         self._next = -1  # index of the next frame the decoder will deliver (-1: unknown)
         self.n_seeks = 0  # how many seeks were made (for tests and benchmarks)
 
@@ -391,13 +397,16 @@ class VideoReader:
             self._container.close()
             self._container = None
 
-    def _seek(self, key_pos: int) -> None:
-        """Position the decoder at keyframe number ``key_pos`` (an index into ``_keys``)."""
+    def _seek(self, key_pos: int, early: int = 0) -> None:
+        """Position the decoder at keyframe number ``key_pos`` (an index into ``_keys``),
+        aiming ``early`` ticks before its timestamp (MPEG program streams land one GOP late
+        when asked for a keyframe's exact pts)."""
         self.n_seeks += 1
-        target = self._pts[self._keys[key_pos]]
+        target = self._pts[self._keys[key_pos]] - early
         self._container.seek(target, stream=self._stream, backward=True, any_frame=False)
         self._decoder = self._container.decode(self._stream)
         self._next = self._keys[key_pos]
+        self._counting = None  # decided by the first frame the seek delivers
 
     def frame(self, i: int) -> np.ndarray:
         """Frame ``i`` (0-based, presentation order; negative counts from the end) as an
@@ -411,16 +420,20 @@ class VideoReader:
         i = int(i) % n
         key_pos = bisect_right(self._keys, i) - 1
         try:
+            early = 0
             if self._decoder is None or not (self._keys[key_pos] <= self._next <= i):
                 self._seek(key_pos)
             while True:
                 got = self._decode_until(i)
                 if got is not None:
                     return got
-                if key_pos == 0:  # already from the start: the frame is not decodable
+                if not early:  # the seek overshot: aim one tick before the keyframe
+                    early = 1
+                elif key_pos == 0:  # already from the start: the frame is not decodable
                     raise VideoError(f"{self.path}: frame {i} could not be decoded")
-                key_pos -= 1  # the seek overshot (timestamp quirks): go back one keyframe
-                self._seek(key_pos)
+                else:  # still past it (timestamp quirks): go back one keyframe
+                    key_pos -= 1
+                self._seek(key_pos, early)
         except av.FFmpegError as exc:
             self._decoder, self._next = None, -1
             raise VideoError(f"{self.path}: cannot decode frame {i} ({exc})") from exc
@@ -428,9 +441,22 @@ class VideoReader:
     def _decode_until(self, i: int) -> Optional[np.ndarray]:
         """Decode forward to frame ``i``; None if the decoder is already past it or at EOF."""
         for fr in self._decoder:
-            idx = self._index.get(fr.pts)
-            if idx is None:
-                continue  # a frame whose timestamp is not in the table (should not happen)
+            if self._counting is None:  # the first frame after a seek: which keyframe is it?
+                idx = self._index.get(fr.pts)
+                if idx is None or idx not in self._key_set or self._counting_container:
+                    # its timestamp is not a keyframe's (MPEG program streams stamp the first
+                    # picture after a seek with a later one): it is the keyframe at or before
+                    # that time, and the frames after it are counted, not looked up
+                    k = bisect_right(self._key_pts, fr.pts if fr.pts is not None else -1) - 1
+                    idx, self._counting = self._keys[max(k, 0)], True
+                else:
+                    self._counting = False
+            elif self._counting:
+                idx = self._next
+            else:
+                idx = self._index.get(fr.pts)
+                if idx is None:
+                    continue  # a frame whose timestamp is not in the table (should not happen)
             self._next = idx + 1
             if idx == i:
                 return fr.to_ndarray(format="rgb24")
