@@ -1,4 +1,4 @@
-"""Benchmark core.fit: inverse-compositional AAM fitting speed and convergence.
+"""Benchmark core.fitting.fitter: inverse-compositional AAM fitting speed and convergence.
 
 Run from the repository root: ``python -m bench.bench_fit``. Prints JSON lines:
 

@@ -7,7 +7,7 @@ shape and appearance sliders (per-kind medians and a plain ``model.render`` at t
 and size are reported beside). Two models: the sample
 talker's iBUG-68 one (``sample_project/model.npz``, ~27,500 pixels) and a mouth38 one of about
 10,000 pixels trained on the same annotated frames. Without the sample project, both are
-trained on ``core.examples.perturbed_set`` at the same pixel counts.
+trained on ``core.sample.perturbed_set`` at the same pixel counts.
 """
 from __future__ import annotations
 
@@ -57,7 +57,8 @@ def main() -> None:
     from PySide6 import QtWidgets
 
     from workbench.session import Session
-    from workbench.views.model_view import STEPS_PER_SD, ModelView
+    from workbench.views.model import ModelView
+    from workbench.views.model.mode_column import STEPS_PER_SD
 
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
     for label, model, source in _models():

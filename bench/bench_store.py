@@ -5,7 +5,7 @@ The project is built once and cached in the temp folder, keyed by the parameters
 version: one media of 34,000 frames inserted with :meth:`core.store.Project.add_media_record`
 (no video file: the figures are about the database), 1,000 user-annotated frames (68 points,
 provenance ``manual``) and 34,000 predicted frames. Baseline measured in the same run: reading
-the same 1,000 annotations from 1,000 ``.pts`` files with :func:`core.formats.read_pts`.
+the same 1,000 annotations from 1,000 ``.pts`` files with :func:`core.shape.read_pts`.
 """
 from __future__ import annotations
 

@@ -1,17 +1,18 @@
-"""Benchmark core.synth and core.render: synthesis, rendering and export of a 3 s utterance.
+"""Benchmark core.synthesis.unit_selection and core.synthesis.render: synthesis, rendering and
+export of a 3 s utterance.
 
 Run from the repository root: ``python -m bench.bench_synth``. Prints JSON lines:
 
-* ``synth_params_3s``: median ms for :func:`core.synth.synthesize_parameters` (N = 3, C = 1,
+* ``synth_params_3s``: median ms for :func:`core.synthesis.synthesize_parameters` (N = 3, C = 1,
   GCV smoothing) on a 3.0 s utterance (75 frames): the held-out sentence closest to 3 s, its
   phone timings scaled to exactly 3 s. Goal <= 20 ms. Carries ``unsmoothed_ms`` (smoothing off,
   the selection + warping + blending alone), ``n5_ms`` (N = 5) and ``c3_ms`` (C = 3) measured
   in the same run;
 * ``render_fps_256``: ms per frame (median) and ``fps``, frames per second, of
-  :func:`core.render.render_frames` for those 75 frames at 256x256 on black (goal >= 300),
+  :func:`core.synthesis.render_frames` for those 75 frames at 256x256 on black (goal >= 300),
   with ``composite_fps`` (into the sentence's own video frames, decoded beforehand) and
   ``model_render_fps`` (``FaceModel.render`` frame by frame, the baseline);
-* ``export_3s``: median ms for :func:`core.render.render_video` (render + H.264 + AAC, the
+* ``export_3s``: median ms for :func:`core.synthesis.render_video` (render + H.264 + AAC, the
   sentence's audio) of the 3 s utterance.
 
 The project is ``$TFW_BENCH_PROJECT``, else ``sample_project/`` when it has ``codebook.npz``

@@ -1,4 +1,5 @@
-"""Benchmark and quality figures of tracking (core.track, core.track_batch) on the FULL sample.
+"""Benchmark and quality figures of tracking (core.tracking.tracker, core.tracking.batch) on the
+FULL sample.
 
 Run from the repository root: ``python -m bench.bench_track``. The full synthetic sample (60
 sentences, 5,248 frames, ~25-35 s to build) is built once into

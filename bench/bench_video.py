@@ -1,4 +1,4 @@
-"""Benchmark core.export: H.264 + AAC writing and exact random access in a long video.
+"""Benchmark core.media.video: H.264 + AAC writing and exact random access in a long video.
 
 Run from the repository root: ``python -m bench.bench_video``. Prints JSON lines:
 

@@ -1,4 +1,4 @@
-"""Benchmark core.warp: sampling into the base frame and rendering from it.
+"""Benchmark core.model.warp: sampling into the base frame and rendering from it.
 
 Run from the repository root: ``python -m bench.bench_warp``. Prints JSON lines:
 

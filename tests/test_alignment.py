@@ -1,4 +1,5 @@
-"""Tests for core.alignment: the Alignment model and the TextGrid / HTK / CSV / .segs formats."""
+"""Tests for core.speech.alignment: the Alignment model and the TextGrid / HTK / CSV / .segs
+formats."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,4 +1,5 @@
-"""core.blas: the fitter's single-threaded BLAS block is reentrant and restores the limit."""
+"""core.fitting.blas: the fitter's single-threaded BLAS block is reentrant and restores the
+limit."""
 import threading
 
 import numpy as np

@@ -1,4 +1,5 @@
-"""Tests for core.festival: .segs parsing, wav reading and the festival subprocess wrapper."""
+"""Tests for core.speech.festival: .segs parsing, wav reading and the festival subprocess
+wrapper."""
 from __future__ import annotations
 
 import os

@@ -1,4 +1,4 @@
-"""Tests for core.fit: inverse-compositional AAM fitting (Matthews & Baker 2004).
+"""Tests for core.fitting.fitter: inverse-compositional AAM fitting (Matthews & Baker 2004).
 
 Model: 40 frames of the astronaut photo with known landmarks (``perturbed_set``, iBUG-68,
 ~6,700 reference pixels); held-out test frames come from another seed (new mouth shapes and

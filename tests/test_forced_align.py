@@ -1,4 +1,4 @@
-"""Tests for core.forced_align: pocketsphinx forced alignment and boundary comparison."""
+"""Tests for core.speech.forced_align: pocketsphinx forced alignment and boundary comparison."""
 from __future__ import annotations
 
 import threading

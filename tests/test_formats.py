@@ -1,4 +1,4 @@
-"""Tests for core.formats: iBUG .pts, LJSON v1/v2/v3, CSV, dispatch and errors."""
+"""Tests for core.shape.formats: iBUG .pts, LJSON v1/v2/v3, CSV, dispatch and errors."""
 from __future__ import annotations
 
 import json
@@ -191,7 +191,7 @@ def test_failed_write_is_atomic(tmp_path, monkeypatch, writer, ext):
 
     def boom(fd):
         raise OSError("disk on fire")
-    monkeypatch.setattr(core.atomic.os, "fsync", boom)
+    monkeypatch.setattr(core.media.atomic.os, "fsync", boom)
     with pytest.raises(OSError, match="disk on fire"):
         writer(p, np.array([[5.0, 6.0], [7.0, 8.0]]))
     assert p.read_bytes() == before

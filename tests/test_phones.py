@@ -1,4 +1,4 @@
-"""Tests for core.phones: the phone set, IPA, visemes and label normalisation."""
+"""Tests for core.speech.phones: the phone set, IPA, visemes and label normalisation."""
 from __future__ import annotations
 
 import pytest

@@ -1,4 +1,4 @@
-"""Tests for core.sentences and the project corpus sample_data/sentences.txt."""
+"""Tests for core.speech.sentences and the project corpus sample_data/sentences.txt."""
 from __future__ import annotations
 
 import re

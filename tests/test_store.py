@@ -14,7 +14,7 @@ import pytest
 
 import core.store.project as store
 from core.speech import Alignment, Segment, Word
-from core.store import FIXED, OCCLUDED, Project, StoreError
+from core.store import FIXED, OCCLUDED, Project, StoreError, arrays_hash
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -216,7 +216,7 @@ def test_arrays_dedup_by_content_hash(proj):
     a = {"x": np.arange(12.0).reshape(3, 4), "names": np.array(["a", "bc"]), "k": np.int64(3)}
     h1 = proj.put_arrays(**a)
     h2 = proj.put_arrays(k=np.int64(3), names=np.array(["a", "bc"]), x=np.arange(12.0).reshape(3, 4))
-    assert h1 == h2 == store.arrays_hash(a) and len(list(proj.arrays_dir.glob("*.npz"))) == 1
+    assert h1 == h2 == arrays_hash(a) and len(list(proj.arrays_dir.glob("*.npz"))) == 1
     assert proj.put_arrays(x=np.arange(12.0).reshape(4, 3)) != h1  # shape is content
     assert proj.put_arrays(x=np.arange(12, dtype=np.float32).reshape(3, 4)) != h1
     got = proj.get_arrays(h1)

@@ -1,4 +1,4 @@
-"""core.store_check / ``workbench check``: damage is found and named, orphans are pruned."""
+"""core.store.check / ``workbench check``: damage is found and named, orphans are pruned."""
 from __future__ import annotations
 
 import json

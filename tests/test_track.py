@@ -1,5 +1,5 @@
-"""Tests for core.track / core.track_batch: AAM tracking with failure detection, storage,
-resume, the ``workbench track`` command (process pool and Dask).
+"""Tests for core.tracking.tracker / core.tracking.batch: AAM tracking with failure detection,
+storage, resume, the ``workbench track`` command (process pool and Dask).
 
 One small sample (4 sentences, 12 hand-annotated frames in s001-s003, none in the held-out
 s051) with a model trained on its annotated frames only; tests that write copy the folder.

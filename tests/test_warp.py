@@ -1,4 +1,4 @@
-"""Tests for core.warp (piecewise-affine warps)."""
+"""Tests for core.model.warp (piecewise-affine warps)."""
 from __future__ import annotations
 
 import numpy as np

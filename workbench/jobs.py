@@ -1,8 +1,8 @@
 """Long work off the GUI thread: a QThread running ``fn(progress, cancel)``.
 
 ``fn`` gets a ``progress(fraction, message)`` callback and a ``cancel()`` predicate (the
-``core.progress`` convention); raising ``core.progress.Cancelled`` ends it quietly. Its result or
-a one-line error message comes back through signals, never a traceback in the GUI.
+``core.media.progress`` convention); raising ``core.media.Cancelled`` ends it quietly. Its result
+or a one-line error message comes back through signals, never a traceback in the GUI.
 """
 from __future__ import annotations
 

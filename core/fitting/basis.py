@@ -1,6 +1,6 @@
 """Precomputation for inverse-compositional AAM fitting (Matthews & Baker 2004), per pyramid level.
 
-One :class:`FitLevel` holds everything :class:`core.fit.AAMFitter` needs at one resolution, all
+One :class:`FitLevel` holds everything :class:`core.fitting.AAMFitter` needs at one resolution, all
 computed once (menpofit style), so that an iteration is a warp, a few matrix-vector products and
 the vertex composition.
 
@@ -39,7 +39,7 @@ Eq. 1 / Eq. 2 (:mod:`core.model`).
   (``n_feat (m+1) nq <= 2.5e7``), else formed per iteration.
 
 The per-iteration matrix-vector products use :func:`mv` / :func:`vm` (BLAS GEMV, run on one
-thread by :func:`core.blas.single_threaded_blas`, see :func:`mv`).
+thread by :func:`core.fitting.single_threaded_blas`, see :func:`mv`).
 """
 from __future__ import annotations
 
@@ -57,7 +57,7 @@ _MAX_K_ELEMENTS = 25_000_000            # n_feat * (m+1) * nq above which K is n
 
 
 def mv(M: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``M @ v`` (BLAS GEMV). Call inside :func:`core.blas.single_threaded_blas`: on a busy
+    """``M @ v`` (BLAS GEMV). Call inside :func:`core.fitting.single_threaded_blas`: on a busy
     2-core machine multithreaded OpenBLAS GEMV was measured 5-130x slower than one thread;
     one thread runs a 55 x 9,503 float32 product in ~25 us (``np.einsum``: ~65 us)."""
     return M @ v

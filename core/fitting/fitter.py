@@ -42,7 +42,7 @@ folding the mesh). Level k samples the image reduced by ``2**d`` (cv2.resize INT
 ``d`` chosen so that the face is about the size of that level's reference frame), cropped to
 a face width around the start; a coarse level stops when no vertex moves more than 0.1 px of
 its reduced image. The fitter keeps no per-fit state: one instance may serve several threads.
-A fit runs its BLAS products on one thread (:mod:`core.blas`).
+A fit runs its BLAS products on one thread (:mod:`core.fitting.blas`).
 
 User-fixed points (``fixed=``)
 ------------------------------
@@ -169,7 +169,7 @@ class AAMFitter:
 
     Attributes
     ----------
-    levels : list of :class:`core.fit_basis.FitLevel`, index k = level k (0 = finest).
+    levels : list of :class:`core.fitting.FitLevel`, index k = level k (0 = finest).
     """
 
     def __init__(self, model: FaceModel, *, algorithm: str = "project-out", n_levels: int = 2,

@@ -4,7 +4,7 @@ Frames of reference
 -------------------
 * image frame: pixels of a video frame or photo, ``(n_points, 2)`` x then y.
 * model frame: Procrustes-aligned shapes, centred, the mean with unit Frobenius norm. The
-  shape model (Eq. 1) lives here: ``s = s0 + sum_i s_i p_i``. A :class:`~core.align.Similarity`
+  shape model (Eq. 1) lives here: ``s = s0 + sum_i s_i p_i``. A :class:`~core.shape.Similarity`
   ``pose`` maps the model frame to the image frame (scale in pixels per model unit).
 * reference frame: the base shape ``s0`` scaled to pixels (``FaceModel.reference``), where the
   appearance (Eq. 2, ``A = A0 + sum_i A_i q_i``, RGB in [0, 1]) is sampled, pixel by pixel inside
@@ -211,7 +211,7 @@ class FaceModel:
         ----------
         resolution : width in pixels of the base shape in the reference frame; default the
             median width of the training shapes, so appearance keeps the native resolution.
-        progress, cancel : see :mod:`core.progress`; cancelling raises ``Cancelled``.
+        progress, cancel : see :mod:`core.media.progress`; cancelling raises ``Cancelled``.
         """
         rep = Reporter(progress, cancel)
         if len(images) != len(shapes):

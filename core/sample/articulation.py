@@ -163,7 +163,7 @@ def controls_at(segments: Sequence[Segment], times: np.ndarray, style: Style = S
 
     Parameters
     ----------
-    segments : contiguous phone segments (seconds), phones from ``core.phones.PHONES``.
+    segments : contiguous phone segments (seconds), phones from ``core.speech.phones.PHONES``.
     times : (n_frames,) float, seconds (e.g. ``np.arange(n) / fps``).
     style : per-sentence strength and jitter.
     rng : random generator for the jitter (deterministic for a seed).

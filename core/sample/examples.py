@@ -3,7 +3,7 @@
 * :func:`astronaut_face` -- ``skimage.data.astronaut()`` (public domain) with its hand-placed
   iBUG-68 annotation, ``sample_data/astronaut/astronaut.pts``.
 * :func:`perturbed_set` -- a training set made from one annotated photo by moving the
-  articulators (:func:`core.talker.controls_to_shape`: jaw, spread, rounding, closure) and the
+  articulators (:func:`core.sample.controls_to_shape`: jaw, spread, rounding, closure) and the
   head (small similarity), warping the photo piecewise-affinely to each new shape. Real pixels,
   known landmarks.
 """

@@ -1,13 +1,13 @@
 """The synthetic talker: a real photograph made to speak, with the ground truth of every frame.
 
 Geometry: :func:`controls_to_shape` maps the six articulatory controls of
-:mod:`core.articulation` to displacements of the iBUG-68 landmarks (jaw opening drops the chin,
-jaw line and lower lip; spread and rounding move the corners and thin or thicken the lips;
+:mod:`core.sample.articulation` to displacements of the iBUG-68 landmarks (jaw opening drops the
+chin, jaw line and lower lip; spread and rounding move the corners and thin or thicken the lips;
 closure brings the inner lips together; tuck lifts the lower lip under the upper teeth).
 
 Appearance: :class:`SyntheticTalker` warps the annotated photo piecewise-affinely to each
 frame's landmarks (plus anchors on the frame border, so the whole frame moves with the head),
-draws the mouth interior (:mod:`core.mouth`) and adds mild sensor noise.
+draws the mouth interior (:mod:`core.sample.mouth`) and adds mild sensor noise.
 """
 from __future__ import annotations
 
@@ -41,7 +41,7 @@ def controls_to_shape(base: np.ndarray, controls: np.ndarray) -> np.ndarray:
     Parameters
     ----------
     base : (68, 2) float, the talker's rest shape (the annotated photo), pixels.
-    controls : (6,) float, values of ``core.articulation.CONTROLS``.
+    controls : (6,) float, values of ``core.sample.CONTROLS``.
 
     Returns
     -------

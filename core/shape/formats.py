@@ -4,7 +4,7 @@ In memory a landmark set is always ``points : (n_points, 2) float64``, x (column
 then y (row), in 0-based pixels; a missing point is NaN in both coordinates.
 A malformed file raises :class:`LandmarkFormatError` naming the file (and the line
 where meaningful); bad in-memory arguments raise plain ``ValueError``.
-Every save goes through :func:`core.atomic.atomic_write_text` (atomic replace).
+Every save goes through :func:`core.media.atomic_write_text` (atomic replace).
 """
 from __future__ import annotations
 

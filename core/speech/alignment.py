@@ -31,7 +31,7 @@ class Segment:
     start, end : float
         Seconds from the start of the utterance; ``start <= end``.
     phone : str
-        The phone normalised onto :data:`core.phones.PHONES`.
+        The phone normalised onto :data:`core.speech.phones.PHONES`.
     label : str
         The raw label (``"ax"``, ``"pau"``...); defaults to ``phone``.
     """
@@ -94,7 +94,7 @@ class Alignment:
     Attributes
     ----------
     phones : tuple of Segment
-        Phones on :data:`core.phones.PHONES`, each starting where the previous one ends
+        Phones on :data:`core.speech.phones.PHONES`, each starting where the previous one ends
         (checked by :meth:`validate`, not on construction).
     words : tuple of Word
         Word spans in time order, possibly with gaps (silences) between them.
@@ -118,7 +118,7 @@ class Alignment:
 
         Rules: times finite and ``>= 0``; ``start <= end``; each phone starts where the
         previous one ends (within ``tolerance`` s: no gap, no overlap); phones are in
-        :data:`core.phones.PHONES`; words do not overlap and lie within the phones' span.
+        :data:`core.speech.phones.PHONES`; words do not overlap and lie within the phones' span.
 
         Raises
         ------
@@ -129,7 +129,8 @@ class Alignment:
         for i, s in enumerate(self.phones):
             _check_span("phones", i, s.start, s.end)
             if s.phone not in _PHONE_SET:
-                raise AlignmentError("phones", i, f"phone {s.phone!r} is not in core.phones.PHONES")
+                raise AlignmentError("phones", i,
+                                     f"phone {s.phone!r} is not in core.speech.phones.PHONES")
             if prev is not None and abs(s.start - prev) > tolerance:
                 raise AlignmentError("phones", i, f"{'gap' if s.start > prev else 'overlap'}: "
                                      f"starts at {s.start:.6f} s, previous ends at {prev:.6f} s")

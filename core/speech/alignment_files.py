@@ -18,8 +18,8 @@ Formats (:func:`read_alignment` / :func:`write_alignment` choose by extension)
 Readers fill gaps (and a gap before the first phone) and empty labels with ``SIL``, snap
 boundaries that differ by at most :data:`TOLERANCE`, and raise :class:`AlignmentFormatError`
 (file and line) for overlaps, start > end, bad times or binary data;
-:class:`core.phones.UnknownPhoneError` (path, line) for labels that do not normalise.
-Writers are atomic (:func:`core.atomic.atomic_write_text`).
+:class:`core.speech.UnknownPhoneError` (path, line) for labels that do not normalise.
+Writers are atomic (:func:`core.media.atomic_write_text`).
 """
 from __future__ import annotations
 
@@ -159,7 +159,7 @@ def read_textgrid(path: str | os.PathLike, phone_tier: str | None = None,
     ``phone_tier`` / ``word_tier`` name the tiers exactly; by default they are found by
     common names (module docstring); the word tier is optional unless named.  Praatio's
     errors become :class:`AlignmentFormatError`; unknown labels raise
-    :class:`core.phones.UnknownPhoneError` (with the interval's line in long-format files).
+    :class:`core.speech.UnknownPhoneError` (with the interval's line in long-format files).
     """
     from praatio.utilities import textgrid_io
 

@@ -3,7 +3,7 @@
 :func:`align` runs the two pocketsphinx passes (word-level alignment with
 ``Decoder.set_align_text``, then phone-level with ``Decoder.set_alignment``) on 16 kHz mono
 audio (other rates are resampled with :func:`scipy.signal.resample_poly`) and returns an
-:class:`core.alignment.Alignment` whose phones tile ``[0, audio duration]``: silences the
+:class:`core.speech.Alignment` whose phones tile ``[0, audio duration]``: silences the
 decoder inserts (``<s>``, ``<sil>``, ``</s>``, noise fillers) become ``SIL`` segments, adjacent
 silences are merged, and the final segment is stretched or clipped to the audio's end.
 Times are on pocketsphinx's 10 ms frame grid.
@@ -11,7 +11,7 @@ Times are on pocketsphinx's 10 ms frame grid.
 Pronunciations come from the CMUdict shipped with the pocketsphinx wheel; the decoder is free
 to choose among a word's alternative pronunciations (``the(2)`` ...), and optional silences
 may be inserted between words.  Every transcript word is looked up *before* decoding; a
-missing one raises :class:`core.sentences.UnknownWordError` naming it.
+missing one raises :class:`core.speech.UnknownWordError` naming it.
 
 The decoder runs with ``bestpath=False``: with pocketsphinx's default lattice best-path pass
 the phone pass failed ("impossible duration", "Alignment failed in frame N") on 11 of the 50
@@ -142,7 +142,7 @@ def align(audio: AudioInput, transcript: str, *, rate: int | None = None) -> Ali
         A PCM wav file, or samples of shape ``(n,)`` / ``(n, channels)`` (float in [-1, 1] or
         integer PCM) with ``rate``.
     transcript : str
-        The words spoken; split with :func:`core.sentences.words_of` (punctuation dropped,
+        The words spoken; split with :func:`core.speech.words_of` (punctuation dropped,
         lower case).
     rate : int, optional
         Sample rate of an array input (required then).
@@ -150,12 +150,12 @@ def align(audio: AudioInput, transcript: str, *, rate: int | None = None) -> Ali
     Returns
     -------
     Alignment
-        Validated; phones on :data:`core.phones.PHONES` tiling ``[0, duration of audio]``,
+        Validated; phones on :data:`core.speech.phones.PHONES` tiling ``[0, duration of audio]``,
         words (lower case, without fillers) with their times.
 
     Raises
     ------
-    core.sentences.UnknownWordError
+    core.speech.UnknownWordError
         A transcript word that is not in the dictionary (checked before decoding).
     AlignmentFailed
         Silent audio, audio too short for the transcript, or no alignment found.

@@ -6,7 +6,7 @@ synthesis codebook is built from them), the rest are held out for evaluation.
 
 Pronunciations come from the CMUdict shipped in the pocketsphinx wheel
 (``cmudict-en-us.dict``, the dictionary the forced aligner uses), first pronunciation of each
-word, phones normalised with :func:`core.phones.normalise`.
+word, phones normalised with :func:`core.speech.normalise`.
 """
 from __future__ import annotations
 

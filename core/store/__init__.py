@@ -11,8 +11,9 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "records": ["StoreError", "Media", "ModelRow", "TrackRow", "CodebookRow", "ImportSummary",
                 "arrays_hash"],
     "content": ["ProjectContent"],
-    "project": ["Project", "LandmarkSet", "SCHEMA_VERSION", "MIGRATIONS", "OCCLUDED", "FIXED",
-                "DB_NAME", "ARRAYS_DIR", "KINDS", "PROVENANCE_KIND", "BUSY_TIMEOUT_S", "CHUNK"],
+    "project": ["Project", "LandmarkSet", "FORMAT", "SCHEMA_VERSION", "MIGRATIONS", "OCCLUDED",
+                "FIXED", "DB_NAME", "ARRAYS_DIR", "KINDS", "PROVENANCE_KIND", "BUSY_TIMEOUT_S",
+                "CHUNK"],
     "sample_import": ["import_sample", "read_manifest"],
     "check": ["CheckReport", "check_project", "PRUNE_MIN_AGE_S"],
 })

@@ -24,7 +24,7 @@ kinds: ``user`` (provenance ``manual`` / ``corrected``), ``predicted`` (``predic
 ``points`` (n, 2) little-endian float64 x, y in 0-based pixels, NaN = unplaced; ``flags``
 (n,) uint8, :data:`OCCLUDED` | :data:`FIXED`. Times (``added``, ``updated``, ``created``) are
 Unix seconds. Media, arrays, models, tracks, codebooks, alignments and the sample importer are
-in :mod:`core.store_import` (mixed into :class:`Project`).
+in :mod:`core.store.content` (mixed into :class:`Project`).
 """
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ import numpy as np
 from core.store.content import ProjectContent
 from core.store.records import Media, StoreError
 
-__all__ = ["Project", "LandmarkSet", "SCHEMA_VERSION", "MIGRATIONS", "OCCLUDED", "FIXED",
+__all__ = ["Project", "LandmarkSet", "FORMAT", "SCHEMA_VERSION", "MIGRATIONS", "OCCLUDED", "FIXED",
            "DB_NAME", "ARRAYS_DIR", "KINDS", "PROVENANCE_KIND", "BUSY_TIMEOUT_S", "CHUNK"]
 
 SCHEMA_VERSION = 1

@@ -2,7 +2,7 @@
 
 Every frame of every sentence is projected onto the face model (``model.project(frame,
 landmarks) -> (pose, p, q)``): a trajectory through the model space, made continuous by Hermite
-interpolation (:class:`core.trajectory.Trajectory`) and indexed by the phone alignment. Each
+interpolation (:class:`core.synthesis.Trajectory`) and indexed by the phone alignment. Each
 phone token of the *training* sentences is an observation: its sub-trajectory from start to end
 sampled at ``N`` equidistant times (ends included), with its context. Then (Section 3.1):
 
@@ -399,7 +399,7 @@ def build_codebook(project_dir, *, n_samples: int = 5, shape_weight: float = 0.5
     v_statistic : ``v`` from the ``"sd"`` of the areas (default), their ``"variance"`` (the
         paper's literal wording) or ``"none"`` (see the module docstring).
     landmarks_source : each sentence's frame landmarks (default the ground truth; or a tracker's).
-    progress, cancel : see :mod:`core.progress`; cancelling raises ``Cancelled``.
+    progress, cancel : see :mod:`core.media.progress`; cancelling raises ``Cancelled``.
     """
     t_start, rep, project = time.perf_counter(), Reporter(progress, cancel), Path(project_dir)
     if n_samples < 2 or (gamma is not None and not gamma > 0):

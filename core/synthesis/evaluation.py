@@ -32,14 +32,14 @@ Rows
                training frames; seeded per sentence.
 ``viseme``     static viseme lookup: the middle sample of each phoneme's mean representation
                ``P^i`` (codebook) at each phone centre, linearly interpolated, held at the ends.
-``dominance``  Cohen-Massaro coarticulation (as :mod:`core.articulation` does for the talker's
-               controls, here on the parameters): targets the same middle samples, dominance
+``dominance``  Cohen-Massaro coarticulation (as :mod:`core.sample.articulation` does for the
+               talker's controls, here on the parameters): targets the same middle samples, dominance
                ``D_i(t) = alpha_i exp(-theta |t - c_i|)``, ``F(t) = sum D_i T_i / sum D_i``;
                ``alpha`` by viseme class (:data:`DOMINANCE_ALPHA`: lip closures and lip-tuck
                2.0, rounded 1.5, dental 1.2, open vowels 1.0, tongue and velar consonants 0.6,
                silence 0.5), ``theta`` 14 /s before the centre and 16 /s after; chosen a priori
                (not fitted to these sentences), and not the talker's own values.
-``N=1..``      the synthesiser (:func:`core.synth.synthesize_parameters`, GCV smoothing).
+``N=1..``      the synthesiser (:func:`core.synthesis.synthesize_parameters`, GCV smoothing).
 ``original, smoothed``  the original trajectory through the same smoothing spline (the paper's
                "original (smoothed)" condition).
 ``original``   the original itself, re-synthesised through the model: 0 error by construction

@@ -2,14 +2,15 @@
 
 Each frame applies the shape parameters ``p`` (Eq. 1) and the appearance parameters ``q``
 (Eq. 2) to the face model and warps the appearance image onto the landmarks placed by a
-``pose`` (:class:`core.align.Similarity`, model frame -> image frame): ``model.render(pose, p, q)``.
+``pose`` (:class:`core.shape.Similarity`, model frame -> image frame):
+``model.render(pose, p, q)``.
 
 Pose: by default the mean pose of the codebook's training frames (``SynthResult.pose``: where
-the talker usually is in the frame); or one :class:`~core.align.Similarity` / ``(a, b, tx, ty)``
+the talker usually is in the frame); or one :class:`~core.shape.Similarity` / ``(a, b, tx, ty)``
 for every frame; or a per-frame ``(n, 4)`` trajectory (e.g. a real head-motion track).
 
 Background: the face may be composited into background video frames (the paper's suggestion,
-e.g. the talker's own video with the mouth region replaced): a :class:`core.export.VideoReader`,
+e.g. the talker's own video with the mouth region replaced): a :class:`core.media.VideoReader`,
 a video path, one ``(H, W, 3)`` uint8 image, or a sequence of images. A background shorter than
 the utterance holds its last frame. Without a background the face is drawn on black in a
 ``size`` frame (default: the landmarks' extent over the utterance).
@@ -145,7 +146,7 @@ _CHUNK = 32
 def render_video(model, result, out_mp4, *, audio=None, pose=None, background=None,
                  size: tuple[int, int] | None = None, crf: int = 18,
                  progress: ProgressFn | None = None, cancel: CancelFn | None = None):
-    """Render a :class:`core.synth.SynthResult` to an H.264 mp4, with audio if given.
+    """Render a :class:`core.synthesis.SynthResult` to an H.264 mp4, with audio if given.
 
     Parameters
     ----------
@@ -153,7 +154,7 @@ def render_video(model, result, out_mp4, *, audio=None, pose=None, background=No
     pose : default ``result.pose`` (the codebook's mean training pose); see :func:`pose_track`.
     background, size : see :func:`render_frames`.
 
-    Returns the written file's :class:`core.export.VideoInfo`.
+    Returns the written file's :class:`core.media.VideoInfo`.
     """
     from core.media.video import write_video
 

@@ -384,7 +384,7 @@ def synthesize_parameters(codebook, segments, *, n_best: int = 3, context: int =
 
     Parameters
     ----------
-    codebook : :class:`core.codebook.Codebook`.
+    codebook : :class:`core.synthesis.Codebook`.
     segments : the target phones with durations: an Alignment, a list of Segment, or
         ``(start, end, label)`` rows (labels normalised).
     n_best : ``N``, examples blended per phone (the paper tries 1, 3, 5).

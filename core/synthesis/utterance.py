@@ -2,7 +2,7 @@
 
 :func:`compute_utterance` turns a request (text, a phone file, audio + transcript, or a held-out
 sentence of the codebook) into an :class:`Utterance`: the phone segments, the
-:func:`core.synth.synthesize_parameters` result, the rendered frames, the audio, and for a
+:func:`core.synthesis.synthesize_parameters` result, the rendered frames, the audio, and for a
 held-out sentence its original trajectory and frames. Qt-free, so views run it in a background
 job and tests call it directly.
 """
@@ -25,7 +25,7 @@ class Utterance:
 
     Attributes
     ----------
-    result : core.synth.SynthResult. frames : (n, H, W, 3) uint8, one per result frame.
+    result : core.synthesis.SynthResult. frames : (n, H, W, 3) uint8, one per result frame.
     audio : the soundtrack (wav or any audio file) or None. source : how the phones were
     obtained ("festival", "phone file", "forced alignment", "held-out"). label : the text,
     file or sentence. sentence : the held-out sentence id or None. original : (n, K) the

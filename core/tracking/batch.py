@@ -1,12 +1,12 @@
-"""Tracking the media of a project (:mod:`core.track` does the per-frame work): thresholds
-learned from its annotated frames (:mod:`core.track_learn`), results stored chunk by chunk,
-whole videos and chunks of long ones in parallel processes or on a Dask cluster, and resuming
-what was stored.
+"""Tracking the media of a project (:mod:`core.tracking.tracker` does the per-frame work):
+thresholds learned from its annotated frames (:mod:`core.tracking.learn`), results stored
+chunk by chunk, whole videos and chunks of long ones in parallel processes or on a Dask cluster,
+and resuming what was stored.
 
 Storage: each chunk writes its predicted landmark sets (``set_many_landmarks``, provenance
 ``predicted``, source ``track:model=<id>``, every frame -- annotated ones with the user's
 points; the store never touches the user sets) and *then* one track row (``add_track``: the
-arrays of :meth:`core.track.TrackResult.arrays`; settings JSON: model id and name, the chunk's
+arrays of :meth:`core.tracking.TrackResult.arrays`; settings JSON: model id and name, the chunk's
 ``start`` / ``stop``, thresholds, tracker settings, seconds). The track row is the commit
 marker: a chunk killed before it is written is tracked again.
 
@@ -238,7 +238,7 @@ def track_media(project_dir, media_name: str, *, model=None,
     project_dir : the project folder (or an open :class:`core.store.Project` of this thread).
     media_name : media name or id.
     model : model name, id or ModelRow (default the latest stored).
-    settings : :class:`core.track.TrackSettings` or a dict of its fields.
+    settings : :class:`core.tracking.TrackSettings` or a dict of its fields.
     start, stop : frame range (default the whole media).
     """
     project, owned = _open(project_dir)

@@ -1,6 +1,6 @@
 """Learning the tracker's failure thresholds from a project's annotated frames (the rules are
-in :mod:`core.track`'s docstring, "Thresholds"), and which annotated frames belong to a model's
-talker. Used by :mod:`core.track_batch` before tracking a media.
+in :mod:`core.tracking.tracker`'s docstring, "Thresholds"), and which annotated frames belong to a
+model's talker. Used by :mod:`core.tracking.batch` before tracking a media.
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ MAX_LEARNING_FRAMES = 200
 
 
 def model_sources(project, model: FaceModel) -> set[str] | None:
-    """The talkers (:func:`core.dataset.media_source`) of the media the model was trained on
+    """The talkers (:func:`core.shape.media_source`) of the media the model was trained on
     (from its ``frames`` metadata, ``media:frame``), or None if unknown."""
     names = {str(f).rsplit(":", 1)[0] for f in model.metadata.get("frames", [])}
     found = {media_source(m) for m in project.media() if m.name in names}

@@ -10,8 +10,8 @@ Per frame (:meth:`Tracker.track`)
 * **Other frames** start from the previous frame's landmarks, moved by pyramidal Lucas-Kanade
   optical flow (``cv2.calcOpticalFlowPyrLK``, forward-backward checked: points moving back
   more than 1 px take the median motion of the good ones), then fitted
-  (:class:`core.fit.AAMFitter`). A media's first frame starts from the nearest annotated frame,
-  else from ``fallback`` (:mod:`core.track_batch`: the mean shape at the mean pose of the
+  (:class:`core.fitting.AAMFitter`). A media's first frame starts from the nearest annotated frame,
+  else from ``fallback`` (:mod:`core.tracking.batch`: the mean shape at the mean pose of the
   annotated frames of the talker's other media).
 * **Failure detection** on each fit: ``error`` = ``FitResult.errors[-1]`` (RMS grey-level
   residual at the final shape after the best appearance fit) above ``Thresholds.error``:
@@ -85,10 +85,10 @@ CHECKS = HIGH_ERROR | OUTLIER | JUMP
 @dataclass
 class TrackSettings:
     """How to track. Fitter: ``algorithm``, ``n_levels``, ``max_iters``, ``eps`` (see
-    :class:`core.fit.AAMFitter`). ``optical_flow``: move the previous landmarks by LK flow
+    :class:`core.fitting.AAMFitter`). ``optical_flow``: move the previous landmarks by LK flow
     (``flow_window`` px, ``flow_levels`` pyramid levels) before fitting. ``reinit``:
     re-initialise failed frames. Thresholds: None = learned (module docstring).
-    ``chunk_frames``: batch / resume unit (:mod:`core.track_batch`). ``perturbations``,
+    ``chunk_frames``: batch / resume unit (:mod:`core.tracking.batch`). ``perturbations``,
     ``seed``: threshold learning. ``retry_algorithm``: refit a failed frame with this
     algorithm before re-initialising (None or the same as ``algorithm``: no retry)."""
 
@@ -258,7 +258,7 @@ class Tracker:
     thresholds : failure bounds (default: from ``settings``; None values switch a check off,
         the Mahalanobis bound defaults to the chi-square quantile). :func:`learn_thresholds`
         learns them from a project.
-    fitter : an :class:`~core.fit.AAMFitter` of ``model`` to reuse (built from ``settings``).
+    fitter : an :class:`~core.fitting.AAMFitter` of ``model`` to reuse (built from ``settings``).
     """
 
     def __init__(self, model: FaceModel, settings: TrackSettings | Mapping | None = None,
@@ -331,11 +331,11 @@ class Tracker:
         Parameters
         ----------
         frames : an object with ``frame(i)`` (and ``len``), e.g. a
-            :class:`core.export.VideoReader`, read from ``start``; or an iterable yielding the
+            :class:`core.media.VideoReader`, read from ``start``; or an iterable yielding the
             frames ``start, start + 1, ...`` (H, W, 3) uint8 RGB, read until ``stop`` or its end.
         annotations : {frame: (N, 2)} user landmarks, taken as they are (NaN rows: the frame
             is fitted with its placed points fixed instead).
-        progress, cancel : :mod:`core.progress` callbacks (cancelling raises ``Cancelled``).
+        progress, cancel : :mod:`core.media.progress` callbacks (cancelling raises ``Cancelled``).
         initial : start shape of the first frame (default: the nearest annotated frame's
             landmarks, else ``fallback``).
         fallback : re-initialisation shape when there is no annotated frame (default the mean
