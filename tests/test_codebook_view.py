@@ -12,9 +12,10 @@ from core.speech import festival_available  # noqa: E402
 from core.store import Project  # noqa: E402
 from core.synthesis import Codebook, build_codebook  # noqa: E402
 from workbench.session import Session  # noqa: E402
-from workbench.views.codebook_panels import PHONE_ROLE, SORT_ROLE  # noqa: E402
-from workbench.views.codebook_view import (CODEBOOK_FILE, NO_PROJECT_TEXT,  # noqa: E402
-                                           CodebookView)
+from workbench.views.codebook import CodebookView  # noqa: E402
+from workbench.views.codebook.builder import CODEBOOK_FILE  # noqa: E402
+from workbench.views.codebook.phoneme_panel import PHONE_ROLE, SORT_ROLE  # noqa: E402
+from workbench.views.codebook.view import NO_PROJECT_TEXT  # noqa: E402
 
 LEFT = QtCore.Qt.MouseButton.LeftButton
 pytestmark = pytest.mark.skipif(not festival_available(), reason="Festival is not installed")

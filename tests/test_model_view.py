@@ -13,7 +13,9 @@ from PySide6 import QtCore, QtGui, QtWidgets  # noqa: E402
 from core.model import FaceModel  # noqa: E402
 from core.sample import astronaut_face, perturbed_set  # noqa: E402
 from workbench.session import Session  # noqa: E402
-from workbench.views.model_view import NO_MODEL_TEXT, STEPS_PER_SD, ModelView  # noqa: E402
+from workbench.views.model import ModelView  # noqa: E402
+from workbench.views.model.mode_column import STEPS_PER_SD  # noqa: E402
+from workbench.views.model.view import NO_MODEL_TEXT  # noqa: E402
 
 Key = QtCore.Qt.Key
 LEFT = QtCore.Qt.MouseButton.LeftButton

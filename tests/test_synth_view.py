@@ -15,10 +15,10 @@ from core.model import load_model  # noqa: E402
 from core.speech import festival_available  # noqa: E402
 from core.store import Project  # noqa: E402
 from core.synthesis import render_frames  # noqa: E402
-from core.synthesis import Codebook, build_codebook  # noqa: E402
+from core.synthesis import Codebook, build_codebook, reweight_codebook  # noqa: E402
 from workbench.session import Session  # noqa: E402
-from workbench.views.synth_view import (CODEBOOK_FILE, NO_PROJECT_TEXT, SynthView,  # noqa: E402
-                                        reweight_codebook)
+from workbench.views.synthesis import SynthView  # noqa: E402
+from workbench.views.synthesis.loading import CODEBOOK_FILE, NO_PROJECT_TEXT  # noqa: E402
 
 LEFT = QtCore.Qt.MouseButton.LeftButton
 Key = QtCore.Qt.Key

@@ -55,13 +55,13 @@ class MainWindow(QtWidgets.QMainWindow):
         self.views: dict[str, QtWidgets.QWidget] = {
             "Annotate": AnnotateView(self.session, self.loader, self.shortcuts)}
         self.views["Model"] = self._model_view()
-        from workbench.views.track_view import TrackView
+        from workbench.views.track import TrackView
 
         self.views["Track"] = TrackView(self.session, self.loader, self.shortcuts)
-        from workbench.views.codebook_view import CodebookView
+        from workbench.views.codebook import CodebookView
 
         self.views["Codebook"] = CodebookView(self.session)
-        from workbench.views.synth_view import SynthView
+        from workbench.views.synthesis import SynthView
 
         self.views["Synthesis"] = SynthView(self.session)
         for name, widget in self.views.items():
@@ -78,7 +78,7 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def _model_view(self) -> QtWidgets.QWidget:
         try:
-            from workbench.views.model_view import ModelView
+            from workbench.views.model import ModelView
         except ImportError:
             return _pending("The mode browser (train in the background, one slider per mode) "
                             "arrives with the GUI issue.")

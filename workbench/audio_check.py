@@ -2,10 +2,10 @@
 what happened -- is there an output device, did the sound start, how late, did the picture
 wait for it.
 
-It drives the same :class:`workbench.views.synth_playback.Playback` as the preview (25 frames/s),
-so "no sound in the preview" can be told apart from "no sound server": the report names the
-device, whether the player took the soundtrack, the start latency (play() to the player's
-first position report), and how far the frames ran ahead of the audio position
+It drives the same :class:`workbench.views.synthesis.playback.Playback` as the preview (25
+frames/s), so "no sound in the preview" can be told apart from "no sound server": the report
+names the device, whether the player took the soundtrack, the start latency (play() to the
+player's first position report), and how far the frames ran ahead of the audio position
 (``video_ahead_of_audio_ms``; the player reports its position in ~64 ms blocks, so a few tens
 of ms is the measurement; sound lagging the picture by up to ~125 ms goes unnoticed, ITU-R
 BT.1359). Without a WAV it plays a one-second 440 Hz tone.
@@ -47,7 +47,7 @@ def check_audio(wav=None, fps: float = 25.0, timeout_s: float = 10.0) -> dict:
     problems: they are in the report."""
     from PySide6 import QtCore, QtWidgets
 
-    from workbench.views.synth_playback import Playback, audio_outputs
+    from workbench.views.synthesis.playback import Playback, audio_outputs
 
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
     tmp = None

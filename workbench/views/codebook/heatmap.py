@@ -1,16 +1,10 @@
-"""Panels of the Codebook view: the similarity heatmap and the pair plot, and the import point
-of every Codebook panel.
+"""Panels of the Codebook view that show the similarity matrix: the heatmap of ``S`` (Eq. 4)
+in ARPAbet order or grouped by viseme class (:func:`viseme_order`), and the pair plot of two
+phonemes' mean trajectories.
 
 They draw what they are given and emit signals; the state (codebook, selected pair, phoneme,
-sentence, parameter) lives in :class:`workbench.views.codebook_view.CodebookView`. The
+sentence, parameter) lives in :class:`workbench.views.codebook.view.CodebookView`. The
 pyqtgraph item :class:`CellImage` only turns mouse events into indices.
-
-The other panels live in their own modules and are re-exported here, so that
-``from workbench.views.codebook_panels import ...`` keeps working for all of them:
-:mod:`workbench.views.codebook_build` (:func:`build_job`, the build thread),
-:mod:`workbench.views.codebook_phoneme` (:class:`RankTable`, :class:`PhonemePanel`,
-``PHONE_ROLE``, ``SORT_ROLE``) and :mod:`workbench.views.codebook_sentence`
-(:class:`TierItem`, :class:`SentencePanel`, :func:`rgb_pixmap`).
 """
 from __future__ import annotations
 
@@ -20,14 +14,35 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore, QtGui, QtWidgets
 
-from workbench.views.codebook_build import build_job
-from workbench.views.codebook_phoneme import PHONE_ROLE, SORT_ROLE, PhonemePanel, RankTable
-from workbench.views.codebook_sentence import SentencePanel, TierItem, rgb_pixmap
+from core.speech import VISEMES, viseme_of
 
-__all__ = ["build_job", "CellImage", "TierItem", "HeatmapPanel", "PairPlot", "RankTable",
-           "PhonemePanel", "SentencePanel", "PHONE_ROLE", "SORT_ROLE", "rgb_pixmap"]
+__all__ = ["CellImage", "HeatmapPanel", "PairPlot", "viseme_order"]
 
 LEFT = QtCore.Qt.MouseButton.LeftButton
+
+
+def viseme_order(phonemes: list[str]) -> tuple[list[int], list[int]]:
+    """Indices of ``phonemes`` grouped by viseme class (MPEG-4 order, members in class order)
+    and the display positions where a new class starts (after the first)."""
+    order, starts = [], []
+    groups = {name: [] for name in VISEMES}
+    rest = []
+    for i, ph in enumerate(phonemes):
+        try:
+            groups[viseme_of(ph)].append(i)
+        except (KeyError, ValueError):
+            rest.append(i)
+    for name, members in VISEMES.items():
+        idx = sorted(groups[name], key=lambda i: members.index(phonemes[i]))
+        if idx:
+            if order:
+                starts.append(len(order))
+            order += idx
+    if rest:
+        if order:
+            starts.append(len(order))
+        order += rest
+    return order, starts
 
 
 # ------------------------------------------------------------------------------ heatmap

@@ -3,7 +3,7 @@ similar phonemes with their scores) and the panel of one phoneme's observations 
 sub-trajectory, the mean, +-1 sd, each context).
 
 They draw what they are given and emit signals; the state lives in
-:class:`workbench.views.codebook_view.CodebookView`.
+:class:`workbench.views.codebook.view.CodebookView`.
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The Codebook view: inspect the synthesis codebook (paper Sections 3-3.1, Eq. 3-4, Table 1).
 
 ``PROJECT/codebook.npz`` is loaded when the session's project opens (the project folder is the
-sample folder); **Build** runs :func:`core.codebook.build_codebook` in a background thread with
+sample folder); **Build** runs :func:`core.synthesis.build_codebook` in a background thread with
 a progress bar and Cancel and saves the result there atomically. Shown:
 
 * the phoneme similarity matrix ``S`` (Eq. 4) as a heatmap, in ARPAbet order or grouped by
@@ -13,10 +13,14 @@ a progress bar and Cancel and saves the result there atomically. Shown:
   selects it, moves the session to that sentence and the phone's centre frame, and shows a
   strip of its frames.
 
-All values are in the codebook's normalised units (each parameter divided by its sd). The
-state lives here; the panels (:mod:`workbench.views.codebook_panels`) only draw and signal.
-The view's sentence / phone methods are in :mod:`workbench.views.codebook_navigation` and its
-Build / Cancel methods in :mod:`workbench.views.codebook_build` (mixins of :class:`CodebookView`).
+All values are in the codebook's normalised units (each parameter divided by its sd).
+:class:`CodebookView` holds the state (codebook, parameter, order, the pair, phoneme,
+observation, sentence and phone selected) and wires parts that own their widgets and emit
+signals: the :class:`~.controls.ControlBar`, the :class:`~.heatmap.HeatmapPanel` and
+:class:`~.heatmap.PairPlot`, the :class:`~.phoneme_panel.RankTable` and
+:class:`~.phoneme_panel.PhonemePanel`, the :class:`~.sentence_panel.SentencePanel`, and the
+:class:`~.builder.CodebookBuilder` that runs Build; :mod:`workbench.views.codebook.navigation`
+does the sums of sentence and phone navigation.
 """
 from __future__ import annotations
 
@@ -25,15 +29,17 @@ from pathlib import Path
 import numpy as np
 from PySide6 import QtCore, QtWidgets
 
-from core.speech import IPA, VISEMES, viseme_of
-from workbench.jobs import Job, error_text
-from workbench.views.codebook_build import CODEBOOK_FILE, CodebookBuildMixin
-from workbench.views.codebook_navigation import MAX_THUMBNAILS, CodebookNavigationMixin
-from workbench.views.codebook_panels import (HeatmapPanel, PairPlot, PhonemePanel, RankTable,
-                                             SentencePanel)
+from core.speech import IPA
+from workbench.jobs import error_text
+from workbench.views.codebook.builder import CODEBOOK_FILE, CodebookBuilder
+from workbench.views.codebook.controls import ControlBar
+from workbench.views.codebook.heatmap import HeatmapPanel, PairPlot, viseme_order
+from workbench.views.codebook.navigation import (phone_frames, read_thumbnails, sentence_text,
+                                                 sentence_tiers)
+from workbench.views.codebook.phoneme_panel import PhonemePanel, RankTable
+from workbench.views.codebook.sentence_panel import SentencePanel
 
-__all__ = ["CodebookView", "CODEBOOK_FILE", "NO_PROJECT_TEXT", "no_codebook_text",
-           "viseme_order", "MAX_THUMBNAILS"]
+__all__ = ["CodebookView", "NO_PROJECT_TEXT", "no_codebook_text"]
 
 NO_PROJECT_TEXT = "Open a project (a sample folder) to see its synthesis codebook."
 ORDERS = ("arpabet", "viseme")
@@ -44,31 +50,7 @@ def no_codebook_text(directory) -> str:
             f"or run  workbench codebook {directory}  and press Reload.")
 
 
-def viseme_order(phonemes: list[str]) -> tuple[list[int], list[int]]:
-    """Indices of ``phonemes`` grouped by viseme class (MPEG-4 order, members in class order)
-    and the display positions where a new class starts (after the first)."""
-    order, starts = [], []
-    groups = {name: [] for name in VISEMES}
-    rest = []
-    for i, ph in enumerate(phonemes):
-        try:
-            groups[viseme_of(ph)].append(i)
-        except (KeyError, ValueError):
-            rest.append(i)
-    for name, members in VISEMES.items():
-        idx = sorted(groups[name], key=lambda i: members.index(phonemes[i]))
-        if idx:
-            if order:
-                starts.append(len(order))
-            order += idx
-    if rest:
-        if order:
-            starts.append(len(order))
-        order += rest
-    return order, starts
-
-
-class CodebookView(CodebookNavigationMixin, CodebookBuildMixin, QtWidgets.QWidget):
+class CodebookView(QtWidgets.QWidget):
     """The "Codebook" tab.
 
     Parameters
@@ -76,7 +58,7 @@ class CodebookView(CodebookNavigationMixin, CodebookBuildMixin, QtWidgets.QWidge
     session : workbench.session.Session (reads ``project``, ``media``, ``frame``; calls
         ``set_media`` / ``set_frame`` when a phone is clicked; reports on ``status``).
     build : optional callable ``(directory, progress=, cancel=) -> Codebook`` used by Build
-        instead of :func:`core.codebook.build_codebook` (tests, other settings).
+        instead of :func:`core.synthesis.build_codebook` (tests, other settings).
 
     Signals
     -------
@@ -105,7 +87,6 @@ class CodebookView(CodebookNavigationMixin, CodebookBuildMixin, QtWidgets.QWidge
     def __init__(self, session, parent=None, *, build=None):
         super().__init__(parent)
         self.session = session
-        self._build_fn = build
         self.codebook = None
         self.path: Path | None = None
         self.order_mode = "arpabet"
@@ -117,9 +98,7 @@ class CodebookView(CodebookNavigationMixin, CodebookBuildMixin, QtWidgets.QWidge
         self.obs_rows = np.zeros(0, int)      # observations of self.phoneme, in list order
         self.sentence: str | None = None
         self.phone_index = -1
-        self.thread: Job | None = None
-        self._build_dir: Path | None = None
-        self._t0 = 0.0
+        self.builder = CodebookBuilder(self, build)
         self._build_ui()
         app = QtWidgets.QApplication.instance()
         if app is not None:
@@ -131,47 +110,32 @@ class CodebookView(CodebookNavigationMixin, CodebookBuildMixin, QtWidgets.QWidge
 
     # ------------------------------------------------------------------ layout
     def _build_ui(self) -> None:
+        """Create the panels, lay them out, wire their signals to the view's slots."""
+        self.controls = ControlBar()
+        self.heatmap = HeatmapPanel()
+        self.pair_plot = PairPlot()
+        self.rank_table = RankTable(3)
+        self.phoneme_panel = PhonemePanel()
+        self.sentence_panel = SentencePanel()
+        # the control bar's widgets, under the view's names
+        c = self.controls
+        self.build_button, self.cancel_button = c.build_button, c.cancel_button
+        self.reload_button, self.progress_bar = c.reload_button, c.progress_bar
+        self.param_combo, self.status_label = c.param_combo, c.status_label
+
         lay = QtWidgets.QVBoxLayout(self)
-        bar = QtWidgets.QHBoxLayout()
-        self.build_button = QtWidgets.QPushButton("Build")
-        self.build_button.setToolTip("Build PROJECT/codebook.npz in the background (Sec. 3-3.1)")
-        self.build_button.clicked.connect(lambda: self.start_build())
-        self.cancel_button = QtWidgets.QPushButton("Cancel")
-        self.cancel_button.setEnabled(False)
-        self.cancel_button.clicked.connect(self.cancel_build)
-        self.reload_button = QtWidgets.QPushButton("Reload")
-        self.reload_button.setToolTip("Read PROJECT/codebook.npz again")
-        self.reload_button.clicked.connect(lambda: self.load())
-        self.progress_bar = QtWidgets.QProgressBar(minimum=0, maximum=100, value=0)
-        self.progress_bar.setMaximumWidth(180)
-        self.param_combo = QtWidgets.QComboBox()
-        self.param_combo.setToolTip("p1..pk shape, q1..ql appearance parameters (sd units)")
-        self.param_combo.currentIndexChanged.connect(self._param_picked)
-        self.status_label = QtWidgets.QLabel("")
-        self.status_label.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored,
-                                        QtWidgets.QSizePolicy.Policy.Preferred)
-        for w in (self.build_button, self.cancel_button, self.progress_bar, self.reload_button,
-                  QtWidgets.QLabel("Parameter"), self.param_combo):
-            bar.addWidget(w)
-        bar.addWidget(self.status_label, 1)
-        lay.addLayout(bar)
+        lay.addWidget(self.controls)
         self.message = QtWidgets.QLabel(NO_PROJECT_TEXT, wordWrap=True,
                                         alignment=QtCore.Qt.AlignmentFlag.AlignCenter)
         self.message.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
         self.message.setStyleSheet("font-size: 14pt; padding: 20px;")
         lay.addWidget(self.message, 1)
-
         self.content = QtWidgets.QSplitter(QtCore.Qt.Orientation.Vertical)
         top = QtWidgets.QSplitter(QtCore.Qt.Orientation.Horizontal)
-        self.heatmap = HeatmapPanel()
-        self.pair_plot = PairPlot()
-        self.rank_table = RankTable(3)
         for w in (self.heatmap, self.pair_plot, self.rank_table):
             top.addWidget(w)
         top.setSizes([460, 340, 360])
         bottom = QtWidgets.QSplitter(QtCore.Qt.Orientation.Horizontal)
-        self.phoneme_panel = PhonemePanel()
-        self.sentence_panel = SentencePanel()
         bottom.addWidget(self.phoneme_panel)
         bottom.addWidget(self.sentence_panel)
         bottom.setSizes([480, 680])
@@ -181,6 +145,17 @@ class CodebookView(CodebookNavigationMixin, CodebookBuildMixin, QtWidgets.QWidge
         lay.addWidget(self.content, 1)
         self.content.setVisible(False)
 
+        c.buildClicked.connect(lambda: self.start_build())
+        c.cancelClicked.connect(self.cancel_build)
+        c.reloadClicked.connect(lambda: self.load())
+        c.parameterPicked.connect(self._param_picked)
+        self.builder.progress.connect(self.controls.set_progress)
+        self.builder.progress.connect(self.buildProgress)
+        self.builder.built.connect(self._on_built)
+        self.builder.failed.connect(self._on_failed)
+        self.builder.cancelled.connect(self._on_cancelled)
+        self.builder.finished.connect(
+            lambda: self.controls.set_building(False, self.session.project is not None))
         self.heatmap.cellClicked.connect(self._cell_clicked)
         self.heatmap.orderChanged.connect(self.set_order)
         self.rank_table.phonemeClicked.connect(self.select_phoneme)
@@ -203,7 +178,7 @@ class CodebookView(CodebookNavigationMixin, CodebookBuildMixin, QtWidgets.QWidge
         from core.synthesis import Codebook
 
         path = Path(path) if path is not None else self.codebook_path()
-        self.build_button.setEnabled(self.thread is None and self.session.project is not None)
+        self.build_button.setEnabled(not self.is_building() and self.session.project is not None)
         self.reload_button.setEnabled(path is not None)
         if path is None:
             self.set_codebook(None, NO_PROJECT_TEXT)
@@ -225,27 +200,19 @@ class CodebookView(CodebookNavigationMixin, CodebookBuildMixin, QtWidgets.QWidge
         return True
 
     def set_codebook(self, codebook, message: str = "", path=None) -> None:
-        """Show ``codebook`` (a core.codebook.Codebook), or ``message`` when it is None."""
+        """Show ``codebook`` (a core.synthesis.Codebook), or ``message`` when it is None."""
         self.codebook, self.path = codebook, (Path(path) if path is not None else None)
         self.pair, self.phoneme, self.observation, self.sentence = None, None, None, None
         self.phone_index = -1
         self.message.setText(message)
         self.message.setVisible(codebook is None)
         self.content.setVisible(codebook is not None)
-        self.param_combo.setEnabled(codebook is not None)
+        self.controls.set_parameters(self.parameter_names())
         if codebook is None:
-            self.param_combo.blockSignals(True)
-            self.param_combo.clear()
-            self.param_combo.blockSignals(False)
             self.codebookChanged.emit(None)
             return
         cb = codebook
-        self.param_combo.blockSignals(True)
-        self.param_combo.clear()
-        self.param_combo.addItems(self.parameter_names())
         self.parameter = 0
-        self.param_combo.setCurrentIndex(0)
-        self.param_combo.blockSignals(False)
         self.rank_table.set_table(cb.table(3))
         self._draw_heatmap()
         first = "P" if "P" in cb.phonemes else cb.phonemes[0]
@@ -383,10 +350,129 @@ class CodebookView(CodebookNavigationMixin, CodebookBuildMixin, QtWidgets.QWidge
         self.sentence_panel.set_selected_phone(tok, seg.start, seg.end)
         self.observationSelected.emit(int(row))
 
+    # ------------------------------------------------------------------ sentence, phone
+    def select_sentence(self, sid: str, force: bool = False) -> None:
+        """Show sentence ``sid``'s trajectory and its word and phone tiers."""
+        cb = self.codebook
+        if cb is None or sid not in cb.trajectories or (sid == self.sentence and not force):
+            return
+        changed = sid != self.sentence
+        self.sentence, m = sid, self.parameter
+        tr = cb.trajectory(sid, normalised=True)
+        t = np.linspace(tr.start, tr.end, max(10 * len(tr), 200))
+        self.sentence_panel.set_trajectory(t, tr(t)[:, m], tr.times, tr.values[:, m],
+                                           self.parameter_names()[m])
+        if changed:
+            self.phone_index = -1
+            self.sentence_panel.set_tiers(*sentence_tiers(cb.alignments[sid]))
+            self.sentence_panel.set_selected_phone(-1)
+            split = cb.splits[cb.sentences.index(sid)]
+            self.sentence_panel.show_sentence(
+                sid, f"({split}) " + sentence_text(self.session.project, cb, sid))
+            self._frame_changed(self.session.frame)
+            self.sentenceSelected.emit(sid)
+
+    def select_phone(self, sid: str, k: int, move_session: bool = True) -> None:
+        """Select phone ``k`` of sentence ``sid``: its phoneme's panel, the session at that
+        sentence's media and the phone's centre frame, and a strip of its frames."""
+        self.select_sentence(sid)
+        seg = self.codebook.alignments[sid].phones[k]
+        self.phone_index = k
+        self.sentence_panel.set_selected_phone(k, seg.start, seg.end)
+        self.select_phoneme(seg.phone)
+        self.phoneSelected.emit(sid, k)
+        if move_session:
+            self._go_to_phone(sid, seg)
+
+    def _go_to_phone(self, sid: str, seg) -> None:
+        """The session at phone ``seg``'s centre frame of sentence ``sid``; its frames shown."""
+        project = self.session.project
+        if project is None:
+            return self._say("Open the project to see this phone's frames")
+        try:
+            media = project.get_media(sid)
+        except Exception as exc:
+            self.sentence_panel.set_thumbnails(f"No frames: {error_text(exc)}", [])
+            return self._say(f"Sentence {sid} is not a media of the project")
+        fps = float(media.fps or self.codebook.settings.get("fps", 25.0))
+        centre, frames = phone_frames(seg, fps, media.n_frames)
+        if self.session.media is None or self.session.media.id != media.id:
+            self.session.set_media(media)
+        self.session.set_frame(centre)
+        thumbs, error = read_thumbnails(project, media, frames)
+        if error:
+            self._say(f"Cannot read the frames of {sid}: {error}")
+        self.sentence_panel.set_thumbnails(
+            f"{self._ph(seg.phone)} in {sid}, {seg.start:.2f}-{seg.end:.2f} s: frames "
+            f"{', '.join(str(i) for i, _ in thumbs)} (centre {centre})", thumbs)
+
+    def _media_changed(self, media) -> None:
+        cb = self.codebook
+        if cb is not None and media is not None and media.name in cb.trajectories:
+            self.select_sentence(media.name)
+
+    def _frame_changed(self, frame: int) -> None:
+        m = self.session.media
+        if self.codebook is None or m is None or m.name != self.sentence:
+            self.sentence_panel.set_cursor(None)
+            return
+        fps = float(m.fps or self.codebook.settings.get("fps", 25.0))
+        self.sentence_panel.set_cursor(frame / fps)
+
+    # ------------------------------------------------------------------ build
+    def start_build(self) -> bool:
+        """Build ``PROJECT/codebook.npz`` in the background; False (with a message) if it
+        cannot start. The view shows the new codebook when done."""
+        if self.is_building():
+            return False
+        project = self.session.project
+        if project is None:
+            self._say("Open a project first: the codebook is built from its sample folder")
+            return False
+        self.builder.start(project.directory)
+        self.controls.set_building(True, True)
+        self.controls.set_progress(0.0)
+        self._say(f"Building the codebook of {self.builder.directory.name}...")
+        self.buildStarted.emit()
+        return True
+
+    def cancel_build(self) -> None:
+        if self.builder.cancel():
+            self._say("Cancelling the codebook build...")
+
+    def is_building(self) -> bool:
+        return self.builder.is_running()
+
+    def _on_built(self, codebook, path: str, report: str) -> None:
+        self.controls.set_progress(1.0)
+        project = self.session.project
+        if project is not None and Path(project.directory) == self.builder.directory:
+            try:
+                self.set_codebook(codebook, path=path)
+            except Exception as exc:
+                self.set_codebook(None, f"Built {path}, but cannot show it: {error_text(exc)}")
+        self._say(report)
+        self.buildFinished.emit(codebook)
+
+    def _on_failed(self, message: str) -> None:
+        self.controls.set_progress(0.0)
+        self._say(f"Building the codebook failed: {message}")
+        if self.codebook is None:
+            self.message.setText(f"Building the codebook failed:\n{message}")
+        self.buildFailed.emit(message)
+
+    def _on_cancelled(self) -> None:
+        self.controls.set_progress(0.0)
+        self._say("Codebook build cancelled; nothing was written")
+        self.buildCancelled.emit()
+
+    def shutdown(self, timeout_ms: int = 15000) -> None:
+        """Cancel a running build and wait for its thread (before the window closes)."""
+        self.builder.shutdown(timeout_ms)
+
     # ------------------------------------------------------------------ status
     def _say(self, text: str) -> None:
-        self.status_label.setText(text)
-        self.status_label.setToolTip(text)
+        self.controls.say(text)
         self.session.status.emit(text)
 
     def fit_view(self) -> None:

@@ -1,37 +1,32 @@
-"""Training a FaceModel off the GUI thread, and the Model view's file output.
+"""Training a FaceModel off the GUI thread, and the panel that drives it.
 
 :func:`train` gathers the training data (a project's user landmark sets, i.e. manual and
 corrected ones, with their frames; or any ``training_data() -> (images, shapes, names)``
 callable), converts the shapes to the chosen scheme and runs :meth:`FaceModel.train`, reporting
-progress and honouring cancellation through ``core.progress``; :func:`train_job` runs it as a
-:class:`workbench.jobs.Job` (``progress``, then exactly one of ``succeeded((model, note))``,
-``failed`` or ``cancelled``), never touching the GUI.
+progress and honouring cancellation through ``core.media.progress``; :func:`train_job` runs it
+as a :class:`workbench.jobs.Job` (``progress``, then exactly one of
+``succeeded((model, note))``, ``failed`` or ``cancelled``), never touching the GUI.
 
 A project store connection belongs to the thread that opened it (sqlite3), so the job opens
 its own (``project.reopen()``) and closes it when done; the trained model is stored by the GUI
 thread (``project.add_model``) on ``succeeded``. :class:`TrainPanel` is the settings / Train /
-Cancel / progress strip that drives it. The PNG / GIF / mp4 writers are plain functions.
+Cancel / progress strip that drives it, for the Model view
+(:class:`workbench.views.model.view.ModelView`) and the Track view's "Retrain && re-track".
 """
 from __future__ import annotations
 
-import io
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Callable, Optional
 
-import numpy as np
-from PIL import Image
 from PySide6 import QtCore, QtWidgets
 
-from core.media import Reporter, atomic_write_bytes
+from core.media import Reporter
 from core.model import FaceModel, ModelError
 from core.shape import get_scheme, project_training_data, to_scheme
 from workbench.jobs import Job, error_text
 
-__all__ = ["TrainSettings", "train", "train_job", "TrainPanel", "show_error", "sweep_values",
-           "write_png", "write_animation", "check_animation_path", "project_training_data",
-           "to_scheme", "error_text"]
+__all__ = ["TrainSettings", "train", "train_job", "TrainPanel", "show_error"]
 
 TrainingData = Callable[[], tuple]
 
@@ -47,41 +42,6 @@ class TrainSettings:
     max_appearance_modes: Optional[int] = None
 
 
-def sweep_values(k_sd: float, n_frames: int) -> np.ndarray:
-    """(n_frames,) values in sd over one period 0 -> +k -> 0 -> -k -> (0): a sine sweep."""
-    return k_sd * np.sin(2 * np.pi * np.arange(n_frames) / n_frames)
-
-
-def write_png(path, image: np.ndarray) -> Path:
-    """``image`` (H, W, 3) uint8 to a PNG, atomically (temp file + os.replace)."""
-    buf = io.BytesIO()
-    Image.fromarray(image).save(buf, format="PNG")
-    atomic_write_bytes(path, buf.getvalue())
-    return Path(path)
-
-
-def check_animation_path(path) -> str:
-    ext = Path(path).suffix.lower()
-    if ext not in (".gif", ".mp4"):
-        raise ValueError(f"{Path(path).name}: choose a .gif or .mp4 file name")
-    return ext
-
-
-def write_animation(path, frames: list[np.ndarray], fps: float = 25.0) -> Path:
-    """Frames (H, W, 3) uint8 to a looping GIF (PIL) or an H.264 mp4 (core.export), chosen by
-    the extension; written atomically either way."""
-    if check_animation_path(path) == ".mp4":
-        from core.media import write_video
-        write_video(path, frames, fps)
-    else:
-        buf = io.BytesIO()
-        ims = [Image.fromarray(f) for f in frames]
-        ims[0].save(buf, format="GIF", save_all=True, append_images=ims[1:],
-                    duration=int(round(1000 / fps)), loop=0)
-        atomic_write_bytes(path, buf.getvalue())
-    return Path(path)
-
-
 def train(settings: TrainSettings, project=None, training_data: Optional[TrainingData] = None,
           source: str | None = "auto", progress=None, cancel=None) -> tuple[FaceModel, str]:
     """Train a FaceModel; returns ``(model, note)`` (note: frames used and skipped).
@@ -94,8 +54,8 @@ def train(settings: TrainSettings, project=None, training_data: Optional[Trainin
         closed when done) when the project has one, so this may run in any thread.
     training_data : optional callable ``() -> (images, shapes, names)``; shapes in the chosen
         scheme or its source scheme (e.g. iBUG-68 shapes for ``mouth38``).
-    source : which talker's frames (``core.dataset.project_training_data``).
-    progress, cancel : ``core.progress`` callbacks.
+    source : which talker's frames (``core.shape.project_training_data``).
+    progress, cancel : ``core.media.progress`` callbacks.
     """
     rep = Reporter(progress, cancel)
     s = settings

@@ -1,100 +1,130 @@
-"""The widgets of the Synthesis view (:class:`SynthLayoutMixin`): the message bar and Reload,
-the input and settings panels with Synthesise and the job bar, the preview beside the Fig. 3
-trajectory plot and the units table, the export buttons, the status and notes lines.
+"""Control strips of the Synthesis view: the message bar with Reload (:class:`MessageBar`) and
+the Synthesise button with the job bar that runs one background job at a time, a synthesis or
+an export (:class:`RunBar`).
 
-A mixin of :class:`workbench.views.synth_view.SynthView`: ``_build_ui`` creates the view's
-widget attributes and connects them to its methods.
+They own their widgets and emit signals; the state (codebook, model, utterance) lives in
+:class:`workbench.views.synthesis.view.SynthView`, which wires them.
 """
 from __future__ import annotations
 
 from PySide6 import QtCore, QtWidgets
 
-from workbench.jobs import JobBar
-from workbench.views.synth_loading import NO_PROJECT_TEXT
-from workbench.views.synth_panels import InputPanel, SettingsPanel
-from workbench.views.synth_result_panels import PreviewPanel, TrajectoryPanel, UnitsTable
+from workbench.jobs import Job, JobBar
 
-__all__ = ["SynthLayoutMixin"]
+__all__ = ["MessageBar", "RunBar"]
 
 
-class SynthLayoutMixin:
-    """The layout of :class:`SynthView`."""
+class MessageBar(QtWidgets.QWidget):
+    """Why synthesis cannot start (or a warning), selectable, on a pale red band; and Reload.
 
-    def _build_ui(self) -> None:
-        lay = QtWidgets.QVBoxLayout(self)
-        self.message = QtWidgets.QLabel(NO_PROJECT_TEXT, wordWrap=True)
+    Signal: ``reloadClicked()``.
+    """
+
+    reloadClicked = QtCore.Signal()
+
+    def __init__(self, text: str = "", parent=None):
+        super().__init__(parent)
+        lay = QtWidgets.QHBoxLayout(self)
+        lay.setContentsMargins(0, 0, 0, 0)
+        self.message = QtWidgets.QLabel(text, wordWrap=True)
         self.message.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
         self.message.setStyleSheet("padding: 6px; background: #fde8e4; color: #7a1a0a;")
-        head = QtWidgets.QHBoxLayout()
-        head.addWidget(self.message, 1)
+        lay.addWidget(self.message, 1)
         self.reload_button = QtWidgets.QPushButton("Reload")
         self.reload_button.setToolTip("Read PROJECT/codebook.npz and the model again (after "
                                       "building a new codebook)")
-        self.reload_button.clicked.connect(lambda: self.load(self.directory))
-        head.addWidget(self.reload_button, 0, QtCore.Qt.AlignmentFlag.AlignTop)
-        lay.addLayout(head)
-        self.content = QtWidgets.QWidget()
-        cl = QtWidgets.QVBoxLayout(self.content)
-        cl.setContentsMargins(0, 0, 0, 0)
-        top = QtWidgets.QHBoxLayout()
-        self.input_panel = InputPanel()
-        self.input_panel.setMaximumHeight(110)
-        self.input_panel.submitted.connect(lambda: self.synthesise())
-        self.text_edit = self.input_panel.text_edit
-        top.addWidget(self.input_panel, 3)
-        right = QtWidgets.QVBoxLayout()
-        self.settings_panel = SettingsPanel()
-        right.addWidget(self.settings_panel)
-        row = QtWidgets.QHBoxLayout()
+        self.reload_button.clicked.connect(self.reloadClicked)
+        lay.addWidget(self.reload_button, 0, QtCore.Qt.AlignmentFlag.AlignTop)
+
+    def show_message(self, text: str) -> None:
+        """Show ``text``; an empty text hides the band."""
+        self.message.setText(text)
+        self.message.setVisible(bool(text))
+
+
+class RunBar(QtWidgets.QWidget):
+    """Synthesise, and a :class:`~workbench.jobs.JobBar` (progress, Cancel) for the one
+    background :class:`~workbench.jobs.Job` that may run at a time; ``kind`` names it
+    ("synthesis", "mp4", "png", "csv").
+
+    Signals
+    -------
+    synthesiseClicked().
+    started(str kind) : a job was made (not yet running); :meth:`busy` is True from here...
+    progressed(str kind, float, str), succeeded(str kind, object result),
+    failed(str kind, str message), cancelled(str kind) : the job's own signals;
+    finished(str kind) : ...to here (the job is gone, :meth:`busy` is False).
+    """
+
+    synthesiseClicked = QtCore.Signal()
+    started = QtCore.Signal(str)
+    progressed = QtCore.Signal(str, float, str)
+    succeeded = QtCore.Signal(str, object)
+    failed = QtCore.Signal(str, str)
+    cancelled = QtCore.Signal(str)
+    finished = QtCore.Signal(str)
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        lay = QtWidgets.QHBoxLayout(self)
+        lay.setContentsMargins(0, 0, 0, 0)
         self.synth_button = QtWidgets.QPushButton("Synthesise")
         self.synth_button.setToolTip("Unit selection, smoothing and rendering in the background")
-        self.synth_button.clicked.connect(lambda: self.synthesise())
+        self.synth_button.clicked.connect(self.synthesiseClicked)
         self.job_bar = JobBar()
-        row.addWidget(self.synth_button)
-        row.addWidget(self.job_bar, 1)
-        right.addLayout(row)
-        top.addLayout(right, 2)
-        cl.addLayout(top)
+        lay.addWidget(self.synth_button)
+        lay.addWidget(self.job_bar, 1)
+        self.job: Job | None = None
+        self.kind = ""
 
-        split = QtWidgets.QSplitter(QtCore.Qt.Orientation.Horizontal)
-        self.preview = PreviewPanel()
-        self.preview.playClicked.connect(self.toggle_play)
-        self.preview.scrubbed.connect(self.seek)
-        split.addWidget(self.preview)
-        side = QtWidgets.QSplitter(QtCore.Qt.Orientation.Vertical)
-        self.trajectory = TrajectoryPanel()
-        self.trajectory.parameterPicked.connect(self.set_parameter)
-        self.trajectory.phoneClicked.connect(self.seek_unit)
-        self.units_table = UnitsTable()
-        self.units_table.unitClicked.connect(self.seek_unit)
-        side.addWidget(self.trajectory)
-        side.addWidget(self.units_table)
-        side.setSizes([330, 250])
-        split.addWidget(side)
-        split.setSizes([520, 680])
-        cl.addWidget(split, 1)
+    def busy(self) -> bool:
+        return self.job is not None
 
-        bottom = QtWidgets.QHBoxLayout()
-        self.export_mp4_button = QtWidgets.QPushButton("Export mp4...")
-        self.export_mp4_button.setToolTip("H.264 + AAC video with the utterance's audio")
-        self.export_mp4_button.clicked.connect(lambda: self.export_mp4())
-        self.export_png_button = QtWidgets.QPushButton("Export PNG frames...")
-        self.export_png_button.clicked.connect(lambda: self.export_png())
-        self.export_csv_button = QtWidgets.QPushButton("Export CSV...")
-        self.export_csv_button.setToolTip("frame, time, p1..pk, q1..ql (smoothed, raw values)")
-        self.export_csv_button.clicked.connect(lambda: self.export_csv())
-        self.status_label = QtWidgets.QLabel("")
-        self.status_label.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored,
-                                        QtWidgets.QSizePolicy.Policy.Preferred)
-        for w in (self.export_mp4_button, self.export_png_button, self.export_csv_button):
-            bottom.addWidget(w)
-        bottom.addWidget(self.status_label, 1)
-        cl.addLayout(bottom)
-        self.notes_label = QtWidgets.QLabel("")
-        self.notes_label.setWordWrap(True)
-        self.notes_label.setStyleSheet("color: #555;")
-        cl.addWidget(self.notes_label)
-        lay.addWidget(self.content, 1)
-        self.content.setEnabled(False)
-        self.preview.audio_label.setText(self._audio_device_text())
-        self._update_buttons()
+    def running_kind(self) -> str:
+        """The kind of the job running, "" when none is."""
+        return self.kind if self.job is not None else ""
+
+    def start(self, kind: str, fn) -> Job:
+        """Run ``fn(progress, cancel)`` in the background as a job of ``kind``."""
+        self.kind = kind
+        job = Job(fn, self)
+        job.progress.connect(self._job_progress)
+        job.succeeded.connect(self._job_succeeded)
+        job.failed.connect(self._job_failed)
+        job.cancelled.connect(self._job_cancelled)
+        job.finished.connect(self._job_finished)
+        self.job = job
+        self.started.emit(kind)
+        self.job_bar.run(job)
+        return job
+
+    def cancel(self) -> None:
+        if self.job is not None:
+            self.job.cancel()
+
+    def _job_progress(self, fraction: float, message: str) -> None:
+        self.progressed.emit(self.kind, fraction, message)
+
+    def _job_succeeded(self, result) -> None:
+        self.succeeded.emit(self.kind, result)
+
+    def _job_failed(self, message: str) -> None:
+        self.failed.emit(self.kind, message)
+
+    def _job_cancelled(self) -> None:
+        self.cancelled.emit(self.kind)
+
+    def _job_finished(self) -> None:
+        job, self.job = self.job, None
+        if self.job_bar.job is job:
+            self.job_bar.job = None     # the bar must not touch the deleted job later
+        if job is not None:
+            job.wait()
+            job.deleteLater()
+        self.finished.emit(self.kind)
+
+    def shutdown(self, timeout_ms: int = 15000) -> None:
+        """Cancel a running job and wait for it."""
+        if self.job is not None:
+            self.job.cancel()
+            self.job.wait(timeout_ms)

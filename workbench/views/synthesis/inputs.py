@@ -2,22 +2,13 @@
 held-out sentence) and the settings (N, C, smoothing, gamma).
 
 They draw what they are given and emit signals; the state (codebook, model, the synthesised
-utterance, the frame shown) lives in :class:`workbench.views.synth_view.SynthView`.
-
-The playback clock (:class:`Playback`, :func:`audio_outputs`) lives in
-:mod:`workbench.views.synth_playback`, the preview, Fig. 3 trajectory plot and units table in
-:mod:`workbench.views.synth_result_panels`; both are re-exported here.
+utterance, the frame shown) lives in :class:`workbench.views.synthesis.view.SynthView`.
 """
 from __future__ import annotations
 
 from PySide6 import QtCore, QtWidgets
 
-from workbench.views.synth_playback import Playback, audio_outputs
-from workbench.views.synth_result_panels import (PreviewPanel, TrajectoryPanel, UnitsTable,
-                                                 context_text)
-
-__all__ = ["InputPanel", "SettingsPanel", "Playback", "PreviewPanel", "TrajectoryPanel",
-           "UnitsTable", "MODES", "SMOOTHING", "context_text", "audio_outputs"]
+__all__ = ["InputPanel", "SettingsPanel", "MODES", "SMOOTHING"]
 
 #: input modes, in the order of the input tabs: (key, tab title).
 MODES = (("text", "Text"), ("phones", "Phone file"), ("audio", "Audio + transcript"),
@@ -190,6 +181,12 @@ class SettingsPanel(QtWidgets.QWidget):
     def set_codebook_gamma(self, gamma: float) -> None:
         self.codebook_gamma = float(gamma)
         self.gamma_spin.setValue(float(gamma))
+
+    def gamma(self) -> float:
+        """The gamma asked for: the codebook's own when the spin box shows it (rounded)."""
+        spin, g = self.gamma_spin, self.codebook_gamma
+        v = float(spin.value())
+        return g if abs(v - round(g, spin.decimals())) <= 0.5 * 10 ** -spin.decimals() else v
 
     def set_smoothing(self, value) -> None:
         """``"gcv"``, ``"off"`` / None, or a float lambda."""

@@ -13,25 +13,29 @@ built on: ``PROJECT/model.npz`` (the codebook's ``model_file``), else the store'
 * **settings** -- ``N`` examples per phone, context width ``C`` (Eq. 5), smoothing (GCV, off, or
   a fixed spline weight lambda in frames^3), ``gamma``: the codebook's ``S = exp(-gamma_cb D)``
   is re-weighted as ``S' = S ** (gamma / gamma_cb) = exp(-gamma D)`` (Eq. 4 with another gamma);
-* **Synthesise** runs :func:`compute_utterance` (phones -> :func:`core.synth.synthesize_parameters`
-  -> :func:`core.render.render_frames`, and the original's trajectory and frames for a held-out
-  sentence) in a background :class:`workbench.jobs.Job` with a progress bar and Cancel;
+* **Synthesise** runs :func:`compute_utterance` (phones ->
+  :func:`core.synthesis.synthesize_parameters` -> :func:`core.synthesis.render_frames`, and the
+  original's trajectory and frames for a held-out sentence) in a background
+  :class:`workbench.jobs.Job` with a progress bar and Cancel;
 * **preview** -- the frames with Play / Pause and a scrub slider; the audio through QtMultimedia
   with the frame following the audio position (``frame = position_ms * fps / 1000``); without
-  an audio device the frames play on a timer and the view says so (:mod:`synth_playback`);
+  an audio device the frames play on a timer and the view says so
+  (:mod:`workbench.views.synthesis.playback`);
 * **Fig. 3** -- a parameter's original (held-out), unsmoothed and smoothed trajectories over the
   phone tier on one time axis, joins between units marked; **units** -- per target phone the
   phone used (fallbacks marked) and the examples chosen (sentence, context, weight);
-* **export** -- mp4 (H.264 + AAC, :func:`core.render.render_video`), PNG frames
-  (:func:`core.render.write_png_frames`), CSV (:func:`core.render.write_trajectory_csv`), each
-  in a background Job.
+* **export** -- mp4 (H.264 + AAC), PNG frames, CSV (:mod:`workbench.views.synthesis.export`),
+  each in a background Job.
 
 Every failure (unknown words, no codebook or model, Festival missing, unreadable files) is a
 message in the view, never a traceback.
 
-:class:`SynthView` is assembled from mixins: its widgets (:mod:`synth_layout`), loading the
-codebook and model (:mod:`synth_loading`) and export (:mod:`synth_export`); the panels are in
-:mod:`synth_panels` and :mod:`synth_result_panels`, the playback clock in :mod:`synth_playback`.
+:class:`SynthView` holds the state (codebook, model, utterance, frame, parameter) and wires
+panels that own their widgets and emit signals: :class:`~.controls.MessageBar`,
+:class:`~.inputs.InputPanel`, :class:`~.inputs.SettingsPanel`, :class:`~.controls.RunBar` (the
+one background job), :class:`~.results.ResultsPanel` (preview, Fig. 3, units),
+:class:`~.export.ExportBar`, and the clock :class:`~.playback.Playback`; loading the codebook and
+model is :mod:`workbench.views.synthesis.loading`.
 """
 from __future__ import annotations
 
@@ -43,19 +47,19 @@ import numpy as np
 from PySide6 import QtCore, QtWidgets
 
 from core.synthesis import Utterance, compute_utterance, reweight_codebook
-from workbench.jobs import Job
-from workbench.views.synth_export import SynthExportMixin
-from workbench.views.synth_layout import SynthLayoutMixin
-from workbench.views.synth_loading import (CODEBOOK_FILE, MODEL_FILE, NO_PROJECT_TEXT,
-                                           SynthLoadingMixin)
-from workbench.views.synth_playback import Playback
-from workbench.views.train_worker import error_text
+from workbench.jobs import Job, error_text
+from workbench.views.synthesis import loading
+from workbench.views.synthesis.controls import MessageBar, RunBar
+from workbench.views.synthesis.export import ExportBar, ask_target, export_work
+from workbench.views.synthesis.inputs import InputPanel, SettingsPanel
+from workbench.views.synthesis.loading import MODEL_FILE, NO_PROJECT_TEXT, NotReady
+from workbench.views.synthesis.playback import Playback
+from workbench.views.synthesis.results import ResultsPanel, notes_text
 
-__all__ = ["SynthView", "Utterance", "compute_utterance", "reweight_codebook",
-           "CODEBOOK_FILE", "MODEL_FILE", "NO_PROJECT_TEXT"]
+__all__ = ["SynthView"]
 
 
-class SynthView(SynthLayoutMixin, SynthLoadingMixin, SynthExportMixin, QtWidgets.QWidget):
+class SynthView(QtWidgets.QWidget):
     """The "Synthesis" tab.
 
     Parameters
@@ -95,8 +99,6 @@ class SynthView(SynthLayoutMixin, SynthLoadingMixin, SynthExportMixin, QtWidgets
         self.utterance: Utterance | None = None
         self.frame = 0
         self.parameter = 0
-        self.job: Job | None = None
-        self._job_kind = ""
         self._manifest: dict = {}
         self._reweighted = None
         self._owner = np.zeros(0, int)
@@ -113,22 +115,141 @@ class SynthView(SynthLayoutMixin, SynthLoadingMixin, SynthExportMixin, QtWidgets
         session.modelChanged.connect(self._model_changed)
         self.load()
 
+    # ------------------------------------------------------------------ layout
+    def _build_ui(self) -> None:
+        """Create the panels, lay them out, wire their signals to the view's slots."""
+        self.message_bar = MessageBar(NO_PROJECT_TEXT)
+        self.input_panel = InputPanel()
+        self.input_panel.setMaximumHeight(110)
+        self.settings_panel = SettingsPanel()
+        self.run_bar = RunBar()
+        self.results = ResultsPanel()
+        self.export_bar = ExportBar()
+        self.notes_label = QtWidgets.QLabel("")
+        self.notes_label.setWordWrap(True)
+        self.notes_label.setStyleSheet("color: #555;")
+        # the panels' widgets, under the view's names
+        self.message, self.reload_button = self.message_bar.message, self.message_bar.reload_button
+        self.text_edit = self.input_panel.text_edit
+        self.synth_button, self.job_bar = self.run_bar.synth_button, self.run_bar.job_bar
+        self.preview, self.trajectory = self.results.preview, self.results.trajectory
+        self.units_table = self.results.units_table
+        self.export_mp4_button, self.export_png_button, self.export_csv_button = \
+            self.export_bar.buttons()
+        self.status_label = self.export_bar.status_label
+
+        lay = QtWidgets.QVBoxLayout(self)
+        lay.addWidget(self.message_bar)
+        self.content = QtWidgets.QWidget()
+        cl = QtWidgets.QVBoxLayout(self.content)
+        cl.setContentsMargins(0, 0, 0, 0)
+        top = QtWidgets.QHBoxLayout()
+        top.addWidget(self.input_panel, 3)
+        right = QtWidgets.QVBoxLayout()
+        right.addWidget(self.settings_panel)
+        right.addWidget(self.run_bar)
+        top.addLayout(right, 2)
+        cl.addLayout(top)
+        cl.addWidget(self.results, 1)
+        cl.addWidget(self.export_bar)
+        cl.addWidget(self.notes_label)
+        lay.addWidget(self.content, 1)
+        self.content.setEnabled(False)
+
+        self.message_bar.reloadClicked.connect(lambda: self.load(self.directory))
+        self.input_panel.submitted.connect(lambda: self.synthesise())
+        self.run_bar.synthesiseClicked.connect(lambda: self.synthesise())
+        self.run_bar.started.connect(lambda _kind: self._update_buttons())
+        self.run_bar.progressed.connect(self._job_progress)
+        self.run_bar.succeeded.connect(self._job_succeeded)
+        self.run_bar.failed.connect(self._job_failed)
+        self.run_bar.cancelled.connect(self._job_cancelled)
+        self.run_bar.finished.connect(lambda _kind: self._update_buttons())
+        self.results.playClicked.connect(self.toggle_play)
+        self.results.scrubbed.connect(self.seek)
+        self.results.parameterPicked.connect(self.set_parameter)
+        self.results.unitClicked.connect(self.seek_unit)
+        self.export_bar.exportClicked.connect(lambda kind: self._export(kind, None))
+        self.preview.audio_label.setText(self._audio_device_text())
+        self._update_buttons()
+
     def _audio_device_text(self) -> str:
         if self.playback.device:
             return "Audio plays through the default output device."
         return (f"Audio output is unavailable ({self.playback.device_note}): previews play "
                 "silently on a timer; exported videos keep their sound.")
 
-    # ------------------------------------------------------------------ synthesis
-    def _gamma(self) -> float:
-        """The gamma asked for (the codebook's own when the spin box shows it, rounded)."""
-        spin, g = self.settings_panel.gamma_spin, float(self.codebook.gamma)
-        v = float(spin.value())
-        return g if abs(v - round(g, spin.decimals())) <= 0.5 * 10 ** -spin.decimals() else v
+    # ------------------------------------------------------------------ loading
+    def load(self, directory=None) -> bool:
+        """Read ``directory``'s (default: the session project's) codebook and its model;
+        False, with the reason in the view, if either is missing or unreadable."""
+        if self.run_bar.running_kind() == "synthesis":
+            self.run_bar.cancel()
+        self._clear_utterance()
+        if directory is None and self.session.project is not None:
+            directory = self.session.project.directory
+        self.directory = Path(directory) if directory is not None else None
+        self.codebook, self.model, self._reweighted, self._manifest = None, None, None, {}
+        self.content.setEnabled(False)
+        if self.directory is None:
+            return self._not_ready(NO_PROJECT_TEXT)
+        try:
+            self.codebook = loading.read_codebook(self.directory)
+        except NotReady as exc:
+            return self._not_ready(str(exc))
+        self._manifest = loading.read_manifest(self.directory)
+        cb = self.codebook
+        self.parameter = 0
+        self.trajectory.set_parameters(self.parameter_names(), 0)
+        self.settings_panel.set_codebook_gamma(cb.gamma)
+        self.input_panel.set_heldout([(s, loading.sentence_text(self._manifest, cb, s))
+                                      for s, sp in zip(cb.sentences, cb.splits) if sp == "test"])
+        self.codebookChanged.emit(cb)
+        return self._resolve_model()
 
+    def _not_ready(self, text: str) -> bool:
+        self._show_message(text)
+        self._say(text.split(":")[0])
+        self._update_buttons()
+        return False
+
+    def _resolve_model(self) -> bool:
+        """The model of the codebook's parameters (:func:`loading.match_model`)."""
+        cb = self.codebook
+        try:
+            self.model, self.model_source, notes = loading.match_model(
+                cb, self.directory, self.session.model)
+        except NotReady as exc:
+            return self._not_ready(str(exc))
+        self.content.setEnabled(True)
+        self._show_message(" ".join(notes))
+        self._say(f"Codebook: {len(cb.sentences)} sentences ({cb.splits.count('test')} held "
+                  f"out), {len(cb.phonemes)} phonemes; model: {self.model_source}")
+        self._update_buttons()
+        return True
+
+    def _model_changed(self, _model) -> None:
+        if self.codebook is not None and (self.model is None
+                                          or self.model_source != MODEL_FILE):
+            self.model = None
+            self._resolve_model()
+
+    def parameter_names(self) -> list[str]:
+        """'p1'..'pk' (shape) then 'q1'..'ql' (appearance)."""
+        return loading.parameter_names(self.codebook)
+
+    def sentence_video(self, sid: str) -> Path | None:
+        """The held-out sentence's video: from project.json, else the store's media."""
+        return loading.sentence_video(self._manifest, self.directory, self.session.project, sid)
+
+    def frame_size(self):
+        """(H, W) of the frames: the project's frame size (as ``workbench``'s make_video)."""
+        return loading.frame_size(self._manifest)
+
+    # ------------------------------------------------------------------ synthesis
     def reweighted_codebook(self):
         """The codebook with the gamma of the settings (cached: the synthesiser indexes it)."""
-        g = self._gamma()
+        g = self.settings_panel.gamma()
         if self._reweighted is None or self._reweighted.gamma != g:
             self._reweighted = reweight_codebook(self.codebook, g)
         return self._reweighted
@@ -136,7 +257,7 @@ class SynthView(SynthLayoutMixin, SynthLoadingMixin, SynthExportMixin, QtWidgets
     def synthesise(self) -> bool:
         """Start synthesising the current input in the background; False (with a message)
         when it cannot start."""
-        if self.job is not None:
+        if self.run_bar.busy():
             self._say("Busy: wait for the running job or cancel it")
             return False
         if self.codebook is None or self.model is None:
@@ -165,7 +286,7 @@ class SynthView(SynthLayoutMixin, SynthLoadingMixin, SynthExportMixin, QtWidgets
             utt.codebook = base
             return utt
 
-        self._start_job("synthesis", run)
+        self.run_bar.start("synthesis", run)
         self._show_message("")
         self._say("Synthesising...")
         self.synthesisStarted.emit()
@@ -173,31 +294,17 @@ class SynthView(SynthLayoutMixin, SynthLoadingMixin, SynthExportMixin, QtWidgets
 
     def cancel(self) -> None:
         """Cancel the running job (synthesis or export)."""
-        if self.job is not None:
-            self.job.cancel()
+        self.run_bar.cancel()
 
     def is_busy(self) -> bool:
-        return self.job is not None
+        return self.run_bar.busy()
 
-    def _start_job(self, kind: str, fn) -> Job:
-        self._job_kind = kind
-        job = Job(fn, self)
-        job.progress.connect(self._job_progress)
-        job.succeeded.connect(self._job_succeeded)
-        job.failed.connect(self._job_failed)
-        job.cancelled.connect(self._job_cancelled)
-        job.finished.connect(self._job_finished)
-        self.job = job
-        self._update_buttons()
-        self.job_bar.run(job)
-        return job
-
-    def _job_progress(self, fraction: float, message: str) -> None:
-        if self._job_kind == "synthesis":
+    def _job_progress(self, kind: str, fraction: float, message: str) -> None:
+        if kind == "synthesis":
             self.synthesisProgress.emit(fraction, message)
 
-    def _job_succeeded(self, result) -> None:
-        if self._job_kind == "synthesis":
+    def _job_succeeded(self, kind: str, result) -> None:
+        if kind == "synthesis":
             if result.codebook is not self.codebook:  # the project changed meanwhile
                 if result.workdir is not None:
                     shutil.rmtree(result.workdir, ignore_errors=True)
@@ -211,36 +318,52 @@ class SynthView(SynthLayoutMixin, SynthLoadingMixin, SynthExportMixin, QtWidgets
             self._say(text)
             self.exportFinished.emit(kind, str(path))
 
-    def _job_failed(self, message: str) -> None:
-        if self._job_kind == "synthesis":
+    def _job_failed(self, kind: str, message: str) -> None:
+        if kind == "synthesis":
             self._error(f"Synthesis failed: {message}")
             self.synthesisFailed.emit(message)
         else:
-            self._error(f"Export ({self._job_kind}) failed: {message}")
-            self.exportFailed.emit(self._job_kind, message)
+            self._error(f"Export ({kind}) failed: {message}")
+            self.exportFailed.emit(kind, message)
 
-    def _job_cancelled(self) -> None:
-        self._say(f"{self._job_kind.capitalize()} cancelled")
-        if self._job_kind == "synthesis":
+    def _job_cancelled(self, kind: str) -> None:
+        self._say(f"{kind.capitalize()} cancelled")
+        if kind == "synthesis":
             self.synthesisCancelled.emit()
-
-    def _job_finished(self) -> None:
-        job, self.job = self.job, None
-        if self.job_bar.job is job:
-            self.job_bar.job = None     # the bar must not touch the deleted job later
-        if job is not None:
-            job.wait()
-            job.deleteLater()
-        self._update_buttons()
 
     def _update_buttons(self) -> None:
         ready = self.codebook is not None and self.model is not None
-        self.synth_button.setEnabled(ready and self.job is None)
-        self.reload_button.setEnabled(self.job is None and (self.directory is not None
-                                                            or self.session.project is not None))
-        has = self.utterance is not None and self.job is None
-        for b in (self.export_mp4_button, self.export_png_button, self.export_csv_button):
-            b.setEnabled(has)
+        busy = self.run_bar.busy()
+        self.synth_button.setEnabled(ready and not busy)
+        self.reload_button.setEnabled(not busy and (self.directory is not None
+                                                    or self.session.project is not None))
+        self.export_bar.set_ready(self.utterance is not None and not busy)
+
+    # ------------------------------------------------------------------ export
+    def export_mp4(self, path=None) -> Job | None:
+        """Render the utterance to an H.264 + AAC mp4 with its audio (background Job)."""
+        return self._export("mp4", path)
+
+    def export_png(self, folder=None) -> Job | None:
+        """Write every frame as ``folder/frame_00000.png`` ... (background Job)."""
+        return self._export("png", folder)
+
+    def export_csv(self, path=None) -> Job | None:
+        """Write the smoothed trajectory (frame, time, p1..pk, q1..ql) as CSV (background)."""
+        return self._export("csv", path)
+
+    def _export(self, kind: str, path) -> Job | None:
+        """Export to ``path`` (None: ask); None when there is nothing to export, no target,
+        or a job is running."""
+        path = Path(path) if path is not None else ask_target(self, kind, self.utterance)
+        if path is None or self.utterance is None:
+            return None
+        path, run = export_work(kind, path, self.utterance, self.model, self.frame_size())
+        if self.run_bar.busy():
+            self._say("Busy: wait for the running job or cancel it")
+            return None
+        self._say(f"Exporting {kind} to {path}...")
+        return self.run_bar.start(kind, run)
 
     # ------------------------------------------------------------------ showing
     def set_utterance(self, utt: Utterance) -> None:
@@ -248,25 +371,13 @@ class SynthView(SynthLayoutMixin, SynthLoadingMixin, SynthExportMixin, QtWidgets
         old = self.utterance
         self.utterance = utt
         res = utt.result
-        n = len(res)
-        self._owner = np.zeros(n, int)
+        self._owner = np.zeros(len(res), int)
         for k, ch in enumerate(res.choices):
             self._owner[ch.frames[0]:ch.frames[1]] = k
-        self.playback.load(n, res.fps, utt.audio)
-        title = f"original ({utt.sentence})" if utt.original_frames is not None else None
-        self.preview.set_count(n, title)
-        self.preview.audio_label.setText(self.playback.note)
-        self.trajectory.set_tier(list(res.segments))
-        self.trajectory.set_joins(res.times[res.joins] if len(res.joins) else [])
+        self.playback.load(len(res), res.fps, utt.audio)
+        self.results.set_utterance(utt, self.playback.note)
         self._draw_curves()
-        self.units_table.set_choices(res.choices, res.notes)
-        lam = "off" if res.lam is None else \
-            f"lambda {np.min(res.lam):.3g}-{np.max(res.lam):.3g}"
-        s = res.settings
-        self.notes_label.setText(
-            f"{utt.source}: {utt.label}  |  N = {s['n_best']}, C = {s['context']}, smoothing "
-            f"{lam}, gamma = {utt.gamma:.4g}" + ("  |  " + "; ".join(res.notes) if res.notes
-                                                 else ""))
+        self.notes_label.setText(notes_text(utt))
         self.frame = -1
         self.show_frame(0)
         self._update_buttons()
@@ -279,21 +390,14 @@ class SynthView(SynthLayoutMixin, SynthLoadingMixin, SynthExportMixin, QtWidgets
         if self.utterance is not None and self.utterance.workdir is not None:
             shutil.rmtree(self.utterance.workdir, ignore_errors=True)
         self.utterance = None
-        self.preview.clear()
-        self.preview.audio_label.setText(self._audio_device_text())
-        self.trajectory.clear()
-        self.units_table.setRowCount(0)
+        self.results.clear(self._audio_device_text())
         self.notes_label.setText("")
         self._update_buttons()
 
     def _draw_curves(self) -> None:
-        utt, m = self.utterance, self.parameter
-        if utt is None:
-            return
-        res = utt.result
-        orig = utt.original[:, m] if utt.original is not None else None
-        self.trajectory.set_curves(res.times, res.unsmoothed[:, m], res.params[:, m], orig,
-                                   self.parameter_names()[m])
+        if self.utterance is not None:
+            self.results.draw_parameter(self.utterance, self.parameter,
+                                        self.parameter_names()[self.parameter])
 
     def set_parameter(self, which) -> None:
         """The parameter of the Fig. 3 plot: an index into :meth:`parameter_names` or a name."""
@@ -302,11 +406,7 @@ class SynthView(SynthLayoutMixin, SynthLoadingMixin, SynthExportMixin, QtWidgets
         if not 0 <= idx < len(names):
             raise ValueError(f"no parameter {which!r}; the codebook has {', '.join(names)}")
         self.parameter = idx
-        combo = self.trajectory.param_combo
-        if combo.currentIndex() != idx:
-            combo.blockSignals(True)
-            combo.setCurrentIndex(idx)
-            combo.blockSignals(False)
+        self.trajectory.select_parameter(idx)
         self._draw_curves()
 
     def show_frame(self, k: int) -> None:
@@ -314,18 +414,8 @@ class SynthView(SynthLayoutMixin, SynthLoadingMixin, SynthExportMixin, QtWidgets
         utt = self.utterance
         if utt is None:
             return
-        res = utt.result
-        k = int(np.clip(k, 0, len(res) - 1))
-        orig = utt.original_frames[utt.original_index[k]] \
-            if utt.original_frames is not None else None
-        unit = int(self._owner[k])
-        ch = res.choices[unit]
-        t = float(res.times[k])
-        self.preview.show_frame(k, utt.frames[k], orig,
-                                f"frame {k + 1}/{len(res)}  {t:.2f} s  /{ch.target.lower()}/")
-        self.trajectory.set_cursor(t)
-        if k != self.frame:
-            self.units_table.select_unit(unit)
+        k = int(np.clip(k, 0, len(utt.result) - 1))
+        self.results.show_frame(utt, k, int(self._owner[k]), select=k != self.frame)
         self.frame = k
         self.frameShown.emit(k)
 
@@ -358,23 +448,19 @@ class SynthView(SynthLayoutMixin, SynthLoadingMixin, SynthExportMixin, QtWidgets
 
     # ------------------------------------------------------------------ messages
     def _show_message(self, text: str) -> None:
-        self.message.setText(text)
-        self.message.setVisible(bool(text))
+        self.message_bar.show_message(text)
 
     def _error(self, text: str) -> None:
         self._show_message(text)
         self._say(text)
 
     def _say(self, text: str) -> None:
-        self.status_label.setText(text)
-        self.status_label.setToolTip(text)
+        self.export_bar.say(text)
         self.session.status.emit(text)
 
     def fit_view(self) -> None:
         """Re-fit the plots (the main window's screenshot calls it)."""
-        self.trajectory.plot.enableAutoRange()
-        for pane in (self.preview.synth_pane, self.preview.original_pane):
-            pane.vb.autoRange(padding=0.0)
+        self.results.fit()
 
     def prepare_screenshot(self) -> None:
         """For ``workbench gui --screenshot``: synthesise the first held-out sentence and show
@@ -397,8 +483,6 @@ class SynthView(SynthLayoutMixin, SynthLoadingMixin, SynthExportMixin, QtWidgets
     def shutdown(self, timeout_ms: int = 15000) -> None:
         """Stop playback, cancel a running job and wait for it, remove the temporary files."""
         self.playback.stop()
-        if self.job is not None:
-            self.job.cancel()
-            self.job.wait(timeout_ms)
+        self.run_bar.shutdown(timeout_ms)
         self._tmp.cleanup()
 

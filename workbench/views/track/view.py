@@ -77,7 +77,7 @@ class TrackView(AnnotateView):
         session.modelChanged.connect(lambda _m: self._load_track())
 
     def _build_suggestions(self, lay) -> None:
-        """The frames most worth review (``core.tracker.suggest_frames``) beside the image."""
+        """The frames most worth review (``core.tracking.suggest_frames``) beside the image."""
         self.suggestions.setToolTip("The frames most worth review, most suspicious first "
                                     "(score: largest value / threshold); click to go there")
         self.suggestions.itemClicked.connect(self._go_to_suggestion)
