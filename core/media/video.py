@@ -64,6 +64,7 @@ class VideoInfo:
     audio_duration: float       # without AAC priming/padding; 0.0 without audio
     video_codec: str            # FFmpeg codec name, e.g. "h264"
     audio_codec: Optional[str]  # e.g. "aac"; None without audio
+    rotation: int = 0           # display rotation applied to every frame, degrees ccw
 
 
 # ----------------------------------------------------------------------------------- helpers
@@ -82,10 +83,39 @@ def _open(path, what: str = "video"):
         raise VideoError(f"{p}: not a readable {what} ({exc})") from exc
 
 
+#: FFmpeg opens almost anything: text through its tty demuxer as "ansi" video, a still image
+#: through an image demuxer. Media is decided by the stream's codec and the demuxer, not by
+#: whether FFmpeg opens the file.
+_TEXT_CODECS = frozenset({"ansi", "bintext", "xbin", "idf", "tty", "text", "subrip", "ass"})
+_IMAGE_DEMUXERS = frozenset({"image2", "image2pipe", "apng", "webp_pipe"})
+
+
 def _video_stream(container, path):
+    """The first video stream; :class:`VideoError` if there is none or if the file is text or
+    a still image that FFmpeg presents as video."""
     if not container.streams.video:
-        raise VideoError(f"{path}: has no video stream")
-    return container.streams.video[0]
+        what = " (audio only)" if container.streams.audio else ""
+        raise VideoError(f"{path}: has no video stream{what}; not a video")
+    vs = container.streams.video[0]
+    fmt, codec = container.format.name.split(",")[0], vs.codec_context.name
+    if fmt == "tty" or codec in _TEXT_CODECS:
+        raise VideoError(f"{path}: a text file, not a video")
+    if fmt in _IMAGE_DEMUXERS or fmt.endswith("_pipe"):
+        raise VideoError(f"{path}: a still image ({codec}), not a video; import a folder of "
+                         "images instead")
+    return vs
+
+
+def _rotation(container, stream) -> int:
+    """The display rotation of the video in degrees counter-clockwise (0, 90, 180 or 270), as
+    phones record it (a display matrix, read from the first decoded frame); 0 if none."""
+    try:
+        container.seek(0)
+        for fr in container.decode(stream):
+            return int(round((getattr(fr, "rotation", 0) or 0) / 90.0)) % 4 * 90
+    except av.FFmpegError:
+        pass
+    return 0
 
 
 def _rate(stream) -> Optional[Fraction]:
@@ -117,6 +147,10 @@ def _info(container, path, n_frames: Optional[int] = None) -> VideoInfo:
             n_frames = len(_count_packets(container, vs))
     fps = float(rate) if rate else 0.0
     duration = n_frames / fps if fps else (_stream_seconds(vs) or 0.0)
+    rotation = _rotation(container, vs) if n_frames else 0
+    width, height = int(vs.codec_context.width), int(vs.codec_context.height)
+    if rotation in (90, 270):
+        width, height = height, width
     audio = container.streams.audio[0] if container.streams.audio else None
     a_rate = int(audio.codec_context.sample_rate) if audio is not None else None
     a_dur = 0.0
@@ -125,11 +159,11 @@ def _info(container, path, n_frames: Optional[int] = None) -> VideoInfo:
         if a_dur is None:  # no duration in the header: sum the packet durations
             container.seek(0)
             a_dur = sum((p.duration or 0) for p in container.demux(audio)) * float(audio.time_base)
-    return VideoInfo(path=str(path), width=int(vs.codec_context.width),
-                     height=int(vs.codec_context.height), fps=fps, n_frames=int(n_frames),
+    return VideoInfo(path=str(path), width=width, height=height, fps=fps, n_frames=int(n_frames),
                      duration=float(duration), has_audio=audio is not None, audio_rate=a_rate,
                      audio_duration=float(a_dur), video_codec=vs.codec_context.name,
-                     audio_codec=audio.codec_context.name if audio is not None else None)
+                     audio_codec=audio.codec_context.name if audio is not None else None,
+                     rotation=rotation)
 
 
 def probe(path: Union[str, os.PathLike]) -> VideoInfo:
@@ -371,6 +405,7 @@ class VideoReader:
             # MPEG program / transport streams: decoded timestamps are not trusted after a seek
             self._counting_container = self._container.format.name.split(",")[0] in _COUNTED
             self.info = _info(self._container, self.path, n_frames=len(self._pts))
+            self._quarter_turns = self.info.rotation // 90  # np.rot90 turns counter-clockwise
         except BaseException as exc:
             self._container.close()
             if isinstance(exc, av.FFmpegError):
@@ -399,14 +434,21 @@ class VideoReader:
 
     def _seek(self, key_pos: int, early: int = 0) -> None:
         """Position the decoder at keyframe number ``key_pos`` (an index into ``_keys``),
-        aiming ``early`` ticks before its timestamp (MPEG program streams land one GOP late
-        when asked for a keyframe's exact pts)."""
+        aiming ``early`` ticks before its timestamp (MPEG streams land one GOP late when asked
+        for a keyframe's exact pts); ``early < 0`` reopens the file and decodes from its start,
+        which no container gets wrong."""
         self.n_seeks += 1
+        self._counting = None  # decided by the first frame the seek delivers
+        if early < 0:
+            self._container.close()
+            self._container = _open(self.path)
+            self._stream = self._container.streams.video[0]
+            self._decoder, self._next, self._counting = self._container.decode(self._stream), 0, 0
+            return
         target = self._pts[self._keys[key_pos]] - early
         self._container.seek(target, stream=self._stream, backward=True, any_frame=False)
         self._decoder = self._container.decode(self._stream)
         self._next = self._keys[key_pos]
-        self._counting = None  # decided by the first frame the seek delivers
 
     def frame(self, i: int) -> np.ndarray:
         """Frame ``i`` (0-based, presentation order; negative counts from the end) as an
@@ -427,39 +469,61 @@ class VideoReader:
                 got = self._decode_until(i)
                 if got is not None:
                     return got
-                if not early:  # the seek overshot: aim one tick before the keyframe
+                # the seek overshot (timestamp quirks): aim one tick early, then go back one
+                # keyframe at a time, then decode from the start of the file
+                if early == 0:
                     early = 1
-                elif key_pos == 0:  # already from the start: the frame is not decodable
-                    raise VideoError(f"{self.path}: frame {i} could not be decoded")
-                else:  # still past it (timestamp quirks): go back one keyframe
+                elif key_pos > 0:
                     key_pos -= 1
+                elif early > 0:
+                    early = -1
+                else:
+                    raise VideoError(f"{self.path}: frame {i} could not be decoded")
                 self._seek(key_pos, early)
         except av.FFmpegError as exc:
             self._decoder, self._next = None, -1
             raise VideoError(f"{self.path}: cannot decode frame {i} ({exc})") from exc
 
+    def _first_index(self, fr) -> Optional[int]:
+        """The frame index of ``fr``, the first picture after a seek; None to skip it.
+
+        Containers whose decoded timestamps are exact (mp4, mkv, webm, avi) give it by its pts.
+        MPEG program and transport streams stamp the first pictures after a seek with shifted
+        times, so there it is the keyframe nearest to its time, and the frames after it are
+        counted, not looked up (leading pictures of an open GOP, which the decoder may emit
+        before the keyframe, are skipped)."""
+        idx = self._index.get(fr.pts)
+        if not self._counting_container and idx is not None:
+            self._counting = idx not in self._key_set
+            return idx
+        if not fr.key_frame:
+            return None
+        t = fr.pts if fr.pts is not None else 0
+        k = bisect_right(self._key_pts, t)
+        near = min((j for j in (k - 1, k) if 0 <= j < len(self._keys)),
+                   key=lambda j: abs(self._key_pts[j] - t))
+        self._counting = True
+        return self._keys[near]
+
     def _decode_until(self, i: int) -> Optional[np.ndarray]:
         """Decode forward to frame ``i``; None if the decoder is already past it or at EOF."""
         for fr in self._decoder:
-            if self._counting is None:  # the first frame after a seek: which keyframe is it?
-                idx = self._index.get(fr.pts)
-                if idx is None or idx not in self._key_set or self._counting_container:
-                    # its timestamp is not a keyframe's (MPEG program streams stamp the first
-                    # picture after a seek with a later one): it is the keyframe at or before
-                    # that time, and the frames after it are counted, not looked up
-                    k = bisect_right(self._key_pts, fr.pts if fr.pts is not None else -1) - 1
-                    idx, self._counting = self._keys[max(k, 0)], True
-                else:
-                    self._counting = False
-            elif self._counting:
+            if self._counting is None:
+                idx = self._first_index(fr)
+                if idx is None:
+                    continue
+            elif self._counting is not False:  # counting (0 after a reopen: from frame 0)
                 idx = self._next
+                self._counting = True
             else:
                 idx = self._index.get(fr.pts)
                 if idx is None:
                     continue  # a frame whose timestamp is not in the table (should not happen)
             self._next = idx + 1
             if idx == i:
-                return fr.to_ndarray(format="rgb24")
+                rgb = fr.to_ndarray(format="rgb24")
+                return np.ascontiguousarray(np.rot90(rgb, self._quarter_turns)) \
+                    if self._quarter_turns else rgb
             if idx > i:
                 return None
         self._decoder, self._next = None, -1
