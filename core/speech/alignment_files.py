@@ -14,6 +14,9 @@ Formats (:func:`read_alignment` / :func:`write_alignment` choose by extension)
 ``.csv``       header ``start,end,phone``, then one row per phone, seconds.
 ``.segs``      Festival, read only (:func:`read_segs`); words from a sibling
                ``.words`` file.  ``.lab`` and ``.csv`` hold phones only.
+``.align``     GRID corpus, read only, words only (:func:`read_grid_align`): their phones
+               come from forced alignment within the word spans
+               (:func:`core.speech.word_spans.align_within_words`).
 
 Readers fill gaps (and a gap before the first phone) and empty labels with ``SIL``, snap
 boundaries that differ by at most :data:`TOLERANCE`, and raise :class:`AlignmentFormatError`
@@ -43,7 +46,7 @@ _INT_RE = re.compile(r"^[+-]?\d+$")
 __all__ = [
     "read_alignment", "write_alignment", "read_textgrid", "write_textgrid", "read_lab",
     "write_lab", "read_csv_alignment", "write_csv_alignment", "read_segs_alignment",
-    "read_segs", "read_words", "SegsFormatError",
+    "read_segs", "read_words", "SegsFormatError", "read_grid_align",
 ]
 
 
@@ -344,6 +347,52 @@ def read_segs_alignment(path: str | os.PathLike) -> Alignment:
         problem = str(exc).replace(f"malformed .segs file {where}: ", "", 1)
         raise AlignmentFormatError(exc.path, exc.line, problem) from exc
     return _build(path, [(None, g.start, g.end, g.label) for g in segs], words)
+
+
+# ----------------------------------------------------------------------------- GRID .align
+_GRID_PER_S = 25000  # GRID .align times are in 1/25000 s (1000 units = one 25 fps frame)
+_GRID_PAUSES = frozenset({"sil", "sp"})
+
+
+def read_grid_align(path: str | os.PathLike) -> tuple[list[Word], float]:
+    """A GRID corpus ``.align`` file: ``start end word`` per line in 1/25000 s (CRLF line ends
+    as distributed); ``sil`` and ``sp`` mark silence and short pauses.
+
+    Returns
+    -------
+    words : list of Word
+        The spoken words (pauses dropped), seconds, in file order.
+    end : float
+        The end of the last interval, seconds (the span the file covers).
+
+    Raises
+    ------
+    AlignmentFormatError
+        Not three fields, a bad time, start > end, overlapping or unordered intervals, or no
+        word at all (names file and line).
+    """
+    path = Path(path)
+    words: list[Word] = []
+    prev = 0
+    for n, line in enumerate(_read_text(path).splitlines(), 1):
+        f = line.split()
+        if not f:
+            continue
+        if len(f) != 3 or not (_INT_RE.match(f[0]) and _INT_RE.match(f[1])):
+            raise AlignmentFormatError(path, n, f"expected 'start end word' with integer times "
+                                       f"in 1/25000 s, got {line.strip()!r}")
+        start, end = int(f[0]), int(f[1])
+        if start > end:
+            raise AlignmentFormatError(path, n, f"start {start} is after end {end}")
+        if start < prev:
+            raise AlignmentFormatError(path, n, f"interval starting at {start} overlaps the "
+                                       f"previous one (ends at {prev})")
+        prev = end
+        if f[2].lower() not in _GRID_PAUSES:
+            words.append(Word(start / _GRID_PER_S, end / _GRID_PER_S, f[2].lower()))
+    if not words:
+        raise AlignmentFormatError(path, None, "no words (only silence)")
+    return words, prev / _GRID_PER_S
 
 
 # ----------------------------------------------------------------------------- dispatch

@@ -15,5 +15,7 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
                 "FIXED", "DB_NAME", "ARRAYS_DIR", "KINDS", "PROVENANCE_KIND", "BUSY_TIMEOUT_S",
                 "CHUNK"],
     "sample_import": ["import_sample", "read_manifest"],
+    "recordings": ["Recording", "RecordingResult", "ImportReport", "find_recordings",
+                   "import_recordings", "VIDEO_SUFFIXES", "SPEECH_SUFFIXES"],
     "check": ["CheckReport", "check_project", "PRUNE_MIN_AGE_S"],
 })

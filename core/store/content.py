@@ -80,7 +80,7 @@ class ProjectContent:
         try:
             info = probe(p)
         except VideoError as exc:
-            raise StoreError(f"{self.directory}: cannot add video {p}: {exc}") from None
+            raise StoreError(f"{self.directory}: cannot add video {exc}") from None
         return self.add_media_record(name or p.stem, kind="video", path=p, n_frames=info.n_frames,
                                      fps=info.fps, width=info.width, height=info.height,
                                      attributes=attributes)
@@ -131,6 +131,29 @@ class ProjectContent:
         self._frames.pop(m.id, None)
         if m.id in self._readers:
             self._readers.pop(m.id).close()
+
+    def rename_media(self, media: str | int | Media, new_name: str) -> Media:
+        """Give a media another name (its landmarks, alignment and tracks stay with it)."""
+        m = self.get_media(media)
+        new_name = str(new_name).strip()
+        if not new_name:
+            raise StoreError(f"{self.directory}: a media name cannot be empty")
+        if new_name != m.name and self._q("SELECT 1 FROM media WHERE name = ?", (new_name,)):
+            raise StoreError(f"{self.directory}: a media named {new_name!r} already exists")
+        with self._tx() as c:
+            c.execute("UPDATE media SET name = ? WHERE id = ?", (new_name, m.id))
+        return self.get_media(m.id)
+
+    def media_dependents(self, media: str | int | Media) -> dict[str, int]:
+        """What goes with a media if it is removed: landmark sets by kind, tracks, alignment."""
+        m = self.get_media(media)
+        out = {f"{k} landmark sets": int(n) for k, n in self._q(
+            "SELECT kind, COUNT(*) FROM landmarks WHERE media_id = ? GROUP BY kind", (m.id,))}
+        out["tracks"] = int(self._q("SELECT COUNT(*) FROM tracks WHERE media_id = ?",
+                                    (m.id,))[0][0])
+        out["alignment"] = int(self._q("SELECT COUNT(*) FROM alignments WHERE media_id = ?",
+                                       (m.id,))[0][0])
+        return out
 
     def media_path(self, media: str | int | Media) -> Path:
         """Absolute path of the media's video file or image folder."""

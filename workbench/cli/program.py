@@ -5,13 +5,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from workbench.cli import gui, models, project, synthesis, tracking
+from workbench.cli import gui, models, project, recordings, synthesis, tracking
 from workbench.cli.common import CommandError
 
 __all__ = ["build_parser", "run", "main"]
 
 #: Each adds one subcommand; the order is the one ``workbench --help`` lists.
 COMMANDS = (models.add_train, models.add_model, models.add_scheme, project.add_sample,
+            recordings.add_import, recordings.add_media,
             synthesis.add_codebook, tracking.add_track, synthesis.add_synth, synthesis.add_eval,
             project.add_check, gui.add_gui, gui.add_audio)
 

@@ -1,0 +1,263 @@
+"""Importing a user's recordings into a project: videos with their audio, and per recording (by
+file stem) a phone or word alignment or a plain transcript (``workbench import``, File > Import
+recordings...).
+
+:func:`find_recordings` plans without changing anything: the videos found (folders are
+searched, files given by name are taken whatever their suffix), and for each the speech file
+beside it or in ``transcripts`` and what will be done with it:
+
+=================  =========================================================================
+``.TextGrid``,     phones (and words) read as they are (:func:`core.speech.read_alignment`)
+``.lab``, ``.csv``,
+``.segs``
+``.align``         GRID word times; phones by forced alignment within the word spans, letters
+                   read as letter names (:func:`core.speech.word_spans.align_within_words`)
+``.txt``           a plain transcript, aligned to phones by pocketsphinx
+                   (:func:`core.speech.align`), digits read as words
+(none)             the video alone
+=================  =========================================================================
+
+:func:`import_recordings` adds each video as a media (``source`` attribute: the talker), then
+aligns what needs the audio in worker processes (pocketsphinx per process) and stores each
+alignment as it arrives. A recording that cannot be added or aligned is reported by name and the
+others go on; nothing half-done is stored for it.
+"""
+from __future__ import annotations
+
+import multiprocessing
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Iterable, Sequence
+
+from core.media.progress import CancelFn, ProgressFn, Reporter
+from core.store.records import StoreError
+
+__all__ = ["Recording", "RecordingResult", "ImportReport", "find_recordings",
+           "import_recordings", "VIDEO_SUFFIXES", "SPEECH_SUFFIXES"]
+
+VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov", ".mpg", ".mpeg", ".avi", ".mkv", ".webm", ".ts",
+                  ".mts", ".m2ts", ".wmv", ".flv", ".3gp", ".ogv", ".dv", ".vob")
+#: speech files by suffix, in the order they are preferred when a recording has several
+SPEECH_SUFFIXES = (".textgrid", ".lab", ".segs", ".csv", ".align", ".txt")
+_KIND = {".textgrid": "phones", ".lab": "phones", ".segs": "phones", ".csv": "phones",
+         ".align": "words", ".txt": "transcript"}
+_PLAN = {"phones": "phones read from {file}",
+         "words": "word times from {file}; phones by forced alignment within the words",
+         "transcript": "transcript {file} aligned to phones by pocketsphinx",
+         "none": "video only (no alignment or transcript found)"}
+
+
+@dataclass(frozen=True)
+class Recording:
+    """One recording to import: ``video``, the media ``name`` (its stem), the ``speech`` file
+    and its ``kind`` (``phones``, ``words``, ``transcript`` or ``none``), and the ``plan``."""
+
+    video: Path
+    name: str
+    speech: Path | None
+    kind: str
+
+    @property
+    def plan(self) -> str:
+        return _PLAN[self.kind].format(file=self.speech.name if self.speech else "")
+
+
+@dataclass
+class RecordingResult:
+    """What happened to one recording: ``added`` as media, ``aligned`` (phones stored) and
+    how (``alignment``), or ``error`` (one line naming the file)."""
+
+    name: str
+    video: str
+    added: bool = False
+    aligned: bool = False
+    alignment: str = ""
+    frames: int = 0
+    error: str = ""
+    note: str = ""
+
+
+@dataclass
+class ImportReport:
+    """Every recording's result, and the totals (``seconds``: wall time)."""
+
+    results: list[RecordingResult] = field(default_factory=list)
+    seconds: float = 0.0
+    workers: int = 1
+
+    @property
+    def failed(self) -> list[RecordingResult]:
+        return [r for r in self.results if r.error]
+
+    def to_dict(self) -> dict:
+        return {"recordings": len(self.results),
+                "added": sum(r.added for r in self.results),
+                "aligned": sum(r.aligned for r in self.results),
+                "failed": len(self.failed), "seconds": round(self.seconds, 2),
+                "workers": self.workers, "results": [asdict(r) for r in self.results]}
+
+
+def _speech_for(video: Path, dirs: Sequence[Path]) -> tuple[Path | None, str]:
+    found: dict[str, Path] = {}
+    for d in dirs:
+        if not d.is_dir():
+            continue
+        for f in d.iterdir():
+            if f.stem == video.stem and f.suffix.lower() in _KIND and f.is_file():
+                found.setdefault(f.suffix.lower(), f)
+    for suffix in SPEECH_SUFFIXES:
+        if suffix in found:
+            return found[suffix], _KIND[suffix]
+    return None, "none"
+
+
+def find_recordings(paths: Iterable[str | os.PathLike],
+                    transcripts: str | os.PathLike | None = None) -> list[Recording]:
+    """The recordings under ``paths`` (video files, or folders searched for files with a
+    video suffix, :data:`VIDEO_SUFFIXES`), each with its speech file: same stem, beside the
+    video or in ``transcripts``. :class:`StoreError` for a path that does not exist or a
+    folder without videos."""
+    videos: list[Path] = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            found = sorted(f for f in p.rglob("*") if f.suffix.lower() in VIDEO_SUFFIXES
+                           and f.is_file())
+            if not found:
+                raise StoreError(f"{p}: no video files in this folder (looked for "
+                                 f"{', '.join(VIDEO_SUFFIXES[:6])}, ...)")
+            videos += found
+        elif p.is_file():
+            videos.append(p)
+        else:
+            raise StoreError(f"{p}: no such file or folder")
+    extra = [Path(transcripts)] if transcripts is not None else []
+    if extra and not extra[0].is_dir():
+        raise StoreError(f"{extra[0]}: the transcripts folder does not exist")
+    out, seen = [], set()
+    for v in videos:
+        v = v.resolve()
+        if v in seen:
+            continue
+        seen.add(v)
+        speech, kind = _speech_for(v, [v.parent, *extra])
+        out.append(Recording(v, v.stem, speech, kind))
+    return out
+
+
+def _align_job(video: str, speech: str, kind: str):
+    """Worker: ``(alignment, how, note, error)`` of one recording from its audio (words or
+    transcript). Errors come back as text: exceptions with their own constructors do not
+    survive the trip between processes."""
+    try:
+        return (*_align(video, speech, kind), "")
+    except Exception as exc:  # noqa: BLE001 - every failure is reported by name
+        return None, "", "", str(exc) or type(exc).__name__
+
+
+def _align(video: str, speech: str, kind: str):
+    from core.media.video import read_audio
+    from core.speech.alignment_files import read_grid_align
+    from core.speech.forced_align import align
+    from core.speech.lexicon import DIGIT_WORDS
+
+    samples, rate = read_audio(video)
+    if kind == "words":
+        from core.speech.word_spans import align_within_words
+
+        words, end = read_grid_align(speech)
+        r = align_within_words(samples, rate, words, end, letters=True)
+        note = (f"{r.fallback_runs} of {r.runs} word runs split evenly (pocketsphinx found no "
+                f"path): {' '.join(r.fallback_words)}") if r.fallback_runs else ""
+        return r.alignment, "forced alignment within the word spans", note
+    text = Path(speech).read_text(encoding="utf-8", errors="replace")
+    text = " ".join(DIGIT_WORDS.get(w, w) for w in text.split())
+    return align(samples, text, rate=rate), "pocketsphinx forced alignment", ""
+
+
+def _read_phones(speech: Path):
+    from core.speech.alignment_files import read_alignment
+
+    return read_alignment(speech)
+
+
+def import_recordings(project, recordings: Sequence[Recording], *, talker: str | None = None,
+                      workers: int | None = None, progress: ProgressFn | None = None,
+                      cancel: CancelFn | None = None) -> ImportReport:
+    """Add ``recordings`` to ``project`` (a :class:`core.store.Project`) and store their
+    alignments; see the module docstring. ``talker``: the ``source`` of every media (default:
+    each recording's own name). ``workers``: alignment processes (default: the cores, at most
+    the recordings to align). Cancelling stops after the recording in hand; what was stored
+    stays."""
+    t0 = time.perf_counter()
+    rep = Reporter(progress, cancel)
+    report = ImportReport()
+    existing = {m.name for m in project.media()}
+    todo: list[tuple[Recording, RecordingResult]] = []
+    n = max(len(recordings), 1)
+    for k, rec in enumerate(recordings):
+        rep.step(0.3 * k / n, f"adding {rec.video.name}")
+        res = RecordingResult(rec.name, str(rec.video))
+        report.results.append(res)
+        if rec.name in existing:
+            res.error = f"{rec.video}: a media named {rec.name!r} is already in the project"
+            continue
+        try:
+            phones = _read_phones(rec.speech) if rec.kind == "phones" else None
+            m = project.add_video(rec.video, rec.name,
+                                  attributes={"source": talker or rec.name, "recording": True})
+        except (StoreError, ValueError, OSError) as exc:  # format errors are ValueErrors
+            res.error = str(exc).replace(f"{project.directory}: ", "", 1)
+            continue
+        existing.add(rec.name)
+        res.added, res.frames = True, m.n_frames
+        if phones is not None:
+            project.set_alignment(m.id, phones, rec.speech.name)
+            res.aligned, res.alignment = True, f"read from {rec.speech.name}"
+        elif rec.kind in ("words", "transcript"):
+            todo.append((rec, res))
+    report.workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
+    done = 0
+    if todo:
+        ctx = multiprocessing.get_context("spawn")  # no fork under Qt or threads
+        pending = list(todo)
+        for _ in range(3):  # a crashed worker breaks the pool: the rest go again
+            pending = _run_pool(project, pending, ctx, report.workers, rep, done, len(todo))
+            done = len(todo) - len(pending)
+            if not pending:
+                break
+        for rec, res in pending:
+            res.error = f"{rec.speech}: the aligner crashed on it ({rec.video.name})"
+    report.seconds = time.perf_counter() - t0
+    return report
+
+
+def _run_pool(project, jobs, ctx, workers: int, rep: Reporter, done: int, total: int):
+    """Align ``jobs`` in a process pool, storing each result as it arrives; returns the jobs
+    lost to a crashed worker (to run again)."""
+    lost = []
+    pool = ProcessPoolExecutor(workers, mp_context=ctx)
+    try:
+        futures = {pool.submit(_align_job, str(r.video), str(r.speech), r.kind): (r, res)
+                   for r, res in jobs}
+        for fut in as_completed(futures):
+            rec, res = futures[fut]
+            try:
+                alignment, how, note, error = fut.result()
+            except BrokenProcessPool:
+                lost.append((rec, res))
+                continue
+            done += 1
+            if error:
+                res.error = f"{rec.speech}: cannot align it to {rec.video.name} ({error})"
+            else:
+                project.set_alignment(rec.name, alignment, rec.speech.name)
+                res.aligned, res.alignment, res.note = True, how, note
+            rep.step(0.3 + 0.7 * done / total, f"aligned {done}/{total}: {rec.name}")
+    finally:  # on Cancelled: the pending ones are dropped, the running ones finish
+        pool.shutdown(wait=True, cancel_futures=True)
+    return lost
+

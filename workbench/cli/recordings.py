@@ -1,0 +1,109 @@
+"""Recording commands: ``workbench import`` (videos with their alignments or transcripts into a
+project) and ``workbench media`` (list, rename or remove a project's media)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from workbench.cli.common import CommandError, progress_bar
+
+
+def add_import(sub) -> None:
+    """``workbench import``."""
+    im = sub.add_parser("import", help="import recordings (video with audio) with their "
+                        "alignments or transcripts into a project (created if new)")
+    im.add_argument("project", help="the project folder (created if it does not exist)")
+    im.add_argument("paths", nargs="+", metavar="PATH",
+                    help="video files, or folders searched for them")
+    im.add_argument("--talker", help="who speaks in them (default: each recording's name)")
+    im.add_argument("--transcripts", metavar="DIR",
+                    help="look for alignments and transcripts (same stem) here too")
+    im.add_argument("--workers", type=int, help="alignment processes (default: the cores)")
+    im.add_argument("--dry-run", action="store_true",
+                    help="list what would be imported and how, change nothing")
+    im.add_argument("--json", action="store_true")
+    im.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    im.set_defaults(func=cmd_import)
+
+
+def cmd_import(args) -> int:
+    from core.store import Project, find_recordings, import_recordings
+
+    recordings = find_recordings(args.paths, args.transcripts)
+    if args.dry_run:
+        plan = [{"name": r.name, "video": str(r.video), "speech": str(r.speech or ""),
+                 "plan": r.plan} for r in recordings]
+        if args.json:
+            print(json.dumps(plan, indent=1))
+        for p in [] if args.json else plan:
+            print(f"{p['name']:<16} {p['plan']}")
+        return 0
+    d = Path(args.project)
+    project = Project.open(d) if Project.is_project(d) else Project.create(d)
+    with project:
+        report = import_recordings(project, recordings, talker=args.talker,
+                                   workers=args.workers, progress=progress_bar(args))
+    out = report.to_dict()
+    if args.json:
+        print(json.dumps(out, indent=1))
+    else:
+        print(f"{d}: {out['added']} of {out['recordings']} recordings added, {out['aligned']} "
+              f"with phone alignments, in {out['seconds']:.1f} s ({out['workers']} workers)")
+        for r in report.results:
+            if r.error:
+                print(f"  failed: {r.name}: {r.error}")
+            elif r.note:
+                print(f"  note: {r.name}: {r.note}")
+    return 1 if report.failed else 0
+
+
+def add_media(sub) -> None:
+    """``workbench media``."""
+    me = sub.add_parser("media", help="list a project's media, or rename or remove one")
+    me.add_argument("project", help="a project folder")
+    g = me.add_mutually_exclusive_group()
+    g.add_argument("--rename", nargs=2, metavar=("NAME", "NEW_NAME"))
+    g.add_argument("--remove", metavar="NAME",
+                   help="remove a media with its landmarks, tracks and alignment")
+    me.add_argument("--yes", action="store_true", help="remove without asking")
+    me.add_argument("--json", action="store_true")
+    me.set_defaults(func=cmd_media)
+
+
+def cmd_media(args) -> int:
+    import sys
+
+    from core.store import Project
+
+    if not Project.is_project(args.project):
+        raise CommandError(f"{args.project}: not a project folder (no project.sqlite)")
+    with Project.open(args.project) as project:
+        if args.rename:
+            m = project.rename_media(*args.rename)
+            print(f"renamed {args.rename[0]!r} to {m.name!r}")
+            return 0
+        if args.remove:
+            goes = {k: v for k, v in project.media_dependents(args.remove).items() if v}
+            what = ", ".join(f"{v} {k}" for k, v in goes.items()) or "nothing else"
+            if not args.yes:
+                if not sys.stdin.isatty():
+                    raise CommandError(f"removing {args.remove!r} also removes {what}; "
+                                       "add --yes to confirm")
+                if input(f"remove {args.remove!r} and {what}? [y/N] ").strip().lower() != "y":
+                    print("nothing removed")
+                    return 1
+            project.remove_media(args.remove)
+            print(f"removed {args.remove!r} and {what}")
+            return 0
+        rows = [{"name": m.name, "kind": m.kind, "frames": m.n_frames, "fps": m.fps,
+                 "size": [m.width, m.height], "talker": m.attributes.get("source", ""),
+                 "alignment": project.alignment_source(m.id) or "", "path": m.path}
+                for m in project.media()]
+    if args.json:
+        print(json.dumps(rows, indent=1))
+    else:
+        for r in rows:
+            print(f"{r['name']:<16} {r['kind']:<6} {r['frames']:6d} frames  "
+                  f"{r['size'][0]}x{r['size'][1]}  talker {r['talker'] or '-':<10} "
+                  f"alignment {r['alignment'] or '-'}")
+    return 0
