@@ -95,7 +95,7 @@ def test_textgrid_transcript_and_junk_side_by_side(tmp_path, folder):
 
 def test_cli_import_dry_run_media_rename_and_remove(tmp_path, folder, capsys):
     assert cli_main(["import", str(tmp_path / "p"), str(folder), "--dry-run"]) == 0
-    assert "phones by forced alignment within the words" in capsys.readouterr().out
+    assert "phones aligned within the word times" in capsys.readouterr().out
     assert not (tmp_path / "p").exists()
     assert cli_main(["import", str(tmp_path / "p"), str(folder / "bbaf3s.mpg"), "-q",
                      "--talker", "s1"]) == 0

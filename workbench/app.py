@@ -90,8 +90,13 @@ class MainWindow(QtWidgets.QMainWindow):
         f = mb.addMenu("&File")
         self._action(f, "&Open project...", "Ctrl+O", self.open_dialog)
         self.recent_menu = f.addMenu("Open &recent")
+        self._action(f, "Import &recordings...", "Ctrl+I", self.import_recordings,
+                     register="Import recordings with their transcripts")
         self._action(f, "Import &video...", "", self.import_video)
         self._action(f, "Import image &folder...", "", self.import_folder)
+        f.addSeparator()
+        self._action(f, "Re&name media...", "", self.rename_media)
+        self._action(f, "Re&move media...", "", self.remove_media)
         f.addSeparator()
         self._action(f, "&Close project", "Ctrl+W", self.session.close_project)
         self._action(f, "&Quit", "Ctrl+Q", self.close)
@@ -179,20 +184,87 @@ class MainWindow(QtWidgets.QMainWindow):
         for r in self._recent():
             self.recent_menu.addAction(r).triggered.connect(lambda _=False, r=r: self.open_project(r))
 
+    def import_recordings(self) -> QtWidgets.QDialog | None:
+        """File > Import recordings...: the dialog (kept as ``recordings_dialog``)."""
+        if self.session.project is None:
+            return self._error("Open or create a project first (File > Open project...)")
+        from workbench.recordings_dialog import ImportRecordingsDialog
+
+        dlg = ImportRecordingsDialog(self.session, self.settings, self)
+        dlg.imported.connect(self._recordings_imported)
+        dlg.open()
+        self.recordings_dialog = dlg
+        return dlg
+
+    def _recordings_imported(self, report) -> None:
+        added = [r.name for r in report.results if r.added]
+        self.session.open_project(self.session.project)
+        if added:
+            self.session.set_media(self.session.project.get_media(added[0]))
+        self.statusBar().showMessage(f"Imported {len(added)} recordings", 8000)
+
+    def _last_folder(self, key: str) -> str:
+        return str(self.settings.value(f"dialogs/{key}", ""))
+
     def import_video(self) -> None:
         if self.session.project is None:
             return self._error("Open a project first")
-        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Import video", "",
-                                                        "Video (*.mp4 *.mov *.avi *.mkv)")
+        from workbench.recordings_dialog import VIDEO_FILTER
+
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Import video",
+                                                        self._last_folder("video"), VIDEO_FILTER)
         if path:
+            self.settings.setValue("dialogs/video", str(Path(path).parent))
             self._import(lambda: self.session.project.add_video(path))
 
     def import_folder(self) -> None:
         if self.session.project is None:
             return self._error("Open a project first")
-        d = QtWidgets.QFileDialog.getExistingDirectory(self, "Import image folder")
+        d = QtWidgets.QFileDialog.getExistingDirectory(self, "Import image folder",
+                                                       self._last_folder("images"))
         if d:
+            self.settings.setValue("dialogs/images", str(Path(d).parent))
             self._import(lambda: self.session.project.add_image_folder(d))
+
+    def rename_media(self, new_name: str | None = None) -> None:
+        """Rename the current media (asks for the name unless given)."""
+        s = self.session
+        if s.project is None or s.media is None:
+            return self._error("No media to rename: import a recording first")
+        if new_name is None:
+            new_name, ok = QtWidgets.QInputDialog.getText(self, "Rename media", "New name:",
+                                                          text=s.media.name)
+            if not ok:
+                return None
+        from core.store import StoreError
+
+        try:
+            m = s.project.rename_media(s.media, new_name)
+        except StoreError as exc:
+            return self._error(str(exc))
+        s.open_project(s.project)
+        s.set_media(m)
+        return None
+
+    def remove_media(self, confirm: bool = True) -> bool:
+        """Remove the current media, after a confirmation naming what goes with it."""
+        s = self.session
+        if s.project is None or s.media is None:
+            self._error("No media to remove")
+            return False
+        m = s.media
+        goes = {k: v for k, v in s.project.media_dependents(m).items() if v}
+        what = ", ".join(f"{v} {k}" for k, v in goes.items()) or "nothing else"
+        if confirm:
+            answer = QtWidgets.QMessageBox.question(
+                self, "Remove media", f"Remove {m.name!r} from the project, and with it "
+                f"{what}? The video file itself stays on disk.")
+            if answer != QtWidgets.QMessageBox.StandardButton.Yes:
+                return False
+        s.project.remove_media(m)
+        s.open_project(s.project)
+        self.statusBar().showMessage(f"Removed {m.name} and {what}", 8000)
+        return True
 
     def _import(self, fn) -> None:
         try:

@@ -46,8 +46,8 @@ SPEECH_SUFFIXES = (".textgrid", ".lab", ".segs", ".csv", ".align", ".txt")
 _KIND = {".textgrid": "phones", ".lab": "phones", ".segs": "phones", ".csv": "phones",
          ".align": "words", ".txt": "transcript"}
 _PLAN = {"phones": "phones read from {file}",
-         "words": "word times from {file}; phones by forced alignment within the words",
-         "transcript": "transcript {file} aligned to phones by pocketsphinx",
+         "words": "phones aligned within the word times of {file}",
+         "transcript": "transcript {file} aligned by pocketsphinx",
          "none": "video only (no alignment or transcript found)"}
 
 
@@ -107,7 +107,8 @@ def _speech_for(video: Path, dirs: Sequence[Path]) -> tuple[Path | None, str]:
         if not d.is_dir():
             continue
         for f in d.iterdir():
-            if f.stem == video.stem and f.suffix.lower() in _KIND and f.is_file():
+            if f.stem == video.stem and f.suffix.lower() in _KIND and f.is_file() \
+                    and f.resolve() != video:
                 found.setdefault(f.suffix.lower(), f)
     for suffix in SPEECH_SUFFIXES:
         if suffix in found:

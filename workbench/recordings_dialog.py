@@ -1,0 +1,195 @@
+"""File > Import recordings...: videos with their audio and their alignments or transcripts.
+
+The dialog lists what it found (:func:`core.store.find_recordings`, each video probed for its
+audio in the background) with what will happen to each, and imports on Import
+(:func:`core.store.import_recordings`, in a :class:`workbench.jobs.Job` on its own project
+connection, with progress and Cancel). Failures are listed by name; the others are imported.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from PySide6 import QtCore, QtWidgets
+
+from workbench.jobs import Job, JobBar
+
+__all__ = ["ImportRecordingsDialog", "VIDEO_FILTER"]
+
+#: The file dialog's filter: every suffix the importer knows, and All files.
+VIDEO_FILTER = ("Video (*.mp4 *.m4v *.mov *.mpg *.mpeg *.avi *.mkv *.webm *.ts *.mts *.m2ts "
+                "*.wmv *.flv *.3gp *.ogv *.dv *.vob);;All files (*)")
+COLUMNS = ("Recording", "Video", "Audio", "Alignment or transcript", "What will happen")
+
+
+def _scan(paths, transcripts):
+    """Job: the recordings and whether each video has audio (probe errors kept as text)."""
+    def run(progress, cancel):
+        from core.media import VideoError, probe
+        from core.store import find_recordings
+
+        recs = find_recordings(paths, transcripts)
+        rows = []
+        for k, r in enumerate(recs):
+            if cancel():
+                break
+            progress(k / max(len(recs), 1), f"probing {r.video.name}")
+            try:
+                info = probe(r.video)
+                audio = f"{info.audio_codec} {info.audio_rate} Hz" if info.has_audio else "none"
+                plan = r.plan
+            except VideoError as exc:
+                audio, plan = "-", f"refused: {str(exc).replace(str(r.video) + ': ', '')}"
+            rows.append((r, audio, plan))
+        progress(1.0, f"{len(rows)} recordings")
+        return rows
+    return run
+
+
+class ImportRecordingsDialog(QtWidgets.QDialog):
+    """Choose recordings, see what will happen, import them into ``session.project``.
+
+    Signals
+    -------
+    imported(object) : the :class:`core.store.ImportReport` of a finished import.
+    """
+
+    imported = QtCore.Signal(object)
+
+    def __init__(self, session, settings: QtCore.QSettings | None = None, parent=None):
+        super().__init__(parent)
+        self.setWindowTitle("Import recordings")
+        self.resize(900, 520)
+        self.session, self.settings = session, settings
+        self.paths: list[str] = []
+        self.transcripts: str | None = None
+        self.recordings: list = []
+        lay = QtWidgets.QVBoxLayout(self)
+        row = QtWidgets.QHBoxLayout()
+        self.files_button = QtWidgets.QPushButton("Add files...")
+        self.folder_button = QtWidgets.QPushButton("Add folder...")
+        self.transcripts_button = QtWidgets.QPushButton("Transcripts folder...")
+        self.talker = QtWidgets.QLineEdit()
+        self.talker.setPlaceholderText("talker (default: each recording's name)")
+        for w in (self.files_button, self.folder_button, self.transcripts_button):
+            row.addWidget(w)
+        row.addWidget(QtWidgets.QLabel("Talker:"))
+        row.addWidget(self.talker, 1)
+        lay.addLayout(row)
+        self.table = QtWidgets.QTableWidget(0, len(COLUMNS))
+        self.table.setHorizontalHeaderLabels(COLUMNS)
+        self.table.horizontalHeader().setStretchLastSection(True)
+        self.table.setWordWrap(False)
+        self.table.setEditTriggers(QtWidgets.QAbstractItemView.EditTrigger.NoEditTriggers)
+        lay.addWidget(self.table, 1)
+        self.summary = QtWidgets.QLabel("Add video files or a folder of recordings.")
+        self.summary.setWordWrap(True)
+        lay.addWidget(self.summary)
+        self.job_bar = JobBar()
+        lay.addWidget(self.job_bar)
+        buttons = QtWidgets.QDialogButtonBox()
+        self.import_button = buttons.addButton("Import",
+                                               QtWidgets.QDialogButtonBox.ButtonRole.AcceptRole)
+        self.close_button = buttons.addButton(QtWidgets.QDialogButtonBox.StandardButton.Close)
+        self.import_button.setEnabled(False)
+        lay.addWidget(buttons)
+        self.files_button.clicked.connect(self._add_files)
+        self.folder_button.clicked.connect(self._add_folder)
+        self.transcripts_button.clicked.connect(self._pick_transcripts)
+        self.import_button.clicked.connect(self.start_import)
+        self.close_button.clicked.connect(self.reject)
+
+    # --- choosing ------------------------------------------------------------------------
+    def _folder(self) -> str:
+        return str(self.settings.value("dialogs/recordings", "")) if self.settings else ""
+
+    def _remember(self, path: str) -> None:
+        if self.settings is not None:
+            self.settings.setValue("dialogs/recordings", str(Path(path).parent))
+
+    def _add_files(self) -> None:
+        files, _ = QtWidgets.QFileDialog.getOpenFileNames(self, "Recordings", self._folder(),
+                                                          VIDEO_FILTER)
+        if files:
+            self._remember(files[0])
+            self.add_paths(files)
+
+    def _add_folder(self) -> None:
+        d = QtWidgets.QFileDialog.getExistingDirectory(self, "Folder of recordings",
+                                                       self._folder())
+        if d:
+            self._remember(d + "/")
+            self.add_paths([d])
+
+    def _pick_transcripts(self) -> None:
+        d = QtWidgets.QFileDialog.getExistingDirectory(self, "Alignments and transcripts",
+                                                       self._folder())
+        if d:
+            self.set_transcripts(d)
+
+    def set_transcripts(self, folder: str) -> None:
+        self.transcripts = folder
+        self.transcripts_button.setText(f"Transcripts: {Path(folder).name}")
+        self.rescan()
+
+    def add_paths(self, paths) -> None:
+        self.paths += [str(p) for p in paths if str(p) not in self.paths]
+        self.rescan()
+
+    def rescan(self) -> Job | None:
+        """List the recordings of the chosen paths (in the background)."""
+        if not self.paths or self.job_bar.busy():
+            return None
+        self.import_button.setEnabled(False)
+        job = Job(_scan(list(self.paths), self.transcripts), self)
+        job.succeeded.connect(self._show)
+        job.failed.connect(self.summary.setText)
+        return self.job_bar.run(job)
+
+    def _show(self, rows) -> None:
+        self.recordings = [r for r, _, _ in rows]
+        self.table.setRowCount(len(rows))
+        for i, (r, audio, plan) in enumerate(rows):
+            cells = (r.name, r.video.name, audio, r.speech.name if r.speech else "-", plan)
+            for j, text in enumerate(cells):
+                self.table.setItem(i, j, QtWidgets.QTableWidgetItem(text))
+        self.table.resizeColumnsToContents()
+        kinds = [r.kind for r in self.recordings]
+        self.summary.setText(
+            f"{len(rows)} recordings: {kinds.count('phones')} with phones, "
+            f"{kinds.count('words')} with word times, {kinds.count('transcript')} with "
+            f"transcripts, {kinds.count('none')} without.")
+        self.import_button.setEnabled(bool(rows) and self.session.project is not None)
+
+    # --- importing -----------------------------------------------------------------------
+    def start_import(self) -> Job | None:
+        """Import the listed recordings in the background; :attr:`imported` when done."""
+        if self.session.project is None or not self.recordings or self.job_bar.busy():
+            return None
+        project, recs = self.session.project, list(self.recordings)
+        talker = self.talker.text().strip() or None
+
+        def run(progress, cancel):
+            from core.store import import_recordings
+
+            own = project.reopen()  # SQLite connections stay in their thread
+            try:
+                return import_recordings(own, recs, talker=talker, progress=progress,
+                                         cancel=cancel)
+            finally:
+                own.close()
+
+        self.import_button.setEnabled(False)
+        job = Job(run, self)
+        job.succeeded.connect(self._done)
+        job.failed.connect(lambda m: self.summary.setText(f"Import failed: {m}"))
+        job.cancelled.connect(lambda: self.summary.setText(
+            "Import cancelled; the recordings imported so far are in the project."))
+        return self.job_bar.run(job)
+
+    def _done(self, report) -> None:
+        d = report.to_dict()
+        lines = [f"Imported {d['added']} of {d['recordings']} recordings, {d['aligned']} with "
+                 f"phone alignments, in {d['seconds']:.1f} s."]
+        lines += [f"Failed: {r.name}: {r.error}" for r in report.failed]
+        self.summary.setText("\n".join(lines))
+        self.imported.emit(report)
