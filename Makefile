@@ -11,8 +11,8 @@ MENPOFIT_STAMP := $(MENPOFIT_VENV)/.installed-stamp
 
 .PHONY: run test bench setup system-deps lint clean
 
-run: setup $(SAMPLE)/project.json
-	$(PY) -m workbench gui $(SAMPLE)
+run: setup $(SAMPLE)/project.json $(SAMPLE)/.grid-s1-imported
+	$(PY) -m workbench gui $(SAMPLE) --media bbaf3s
 
 # the sample with a model trained on its hand-annotated frames and the synthesis codebook
 $(SAMPLE)/project.json:
@@ -20,6 +20,11 @@ $(SAMPLE)/project.json:
 	$(PY) -m workbench train $(SAMPLE).partial -o $(SAMPLE).partial/model.npz -q
 	$(PY) -m workbench codebook $(SAMPLE).partial -q > /dev/null
 	mv $(SAMPLE).partial $(SAMPLE)
+
+# a real talker beside the synthetic one: 30 GRID s1 sentences (CC BY 4.0, sample_data/grid-s1)
+$(SAMPLE)/.grid-s1-imported: | $(SAMPLE)/project.json
+	$(PY) -m workbench import $(SAMPLE) sample_data/grid-s1 --talker s1 -q
+	@touch $@
 
 test: setup
 	@bash scripts/system_deps.sh --test

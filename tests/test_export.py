@@ -262,10 +262,9 @@ def test_cancel_and_progress(tmp_path):
     assert path.exists() and os.listdir(tmp_path) == ["cancelled.mp4"]
 
 
-GRID = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "grid-s1")
+GRID = os.path.join(os.path.dirname(__file__), "..", "sample_data", "grid-s1")
 
 
-@pytest.mark.skipif(not os.path.isdir(GRID), reason="../shared/grid-s1 (GRID corpus) not here")
 @pytest.mark.parametrize("clip", ["bbaf3s", "bbal7s", "swwv6n"])
 def test_random_access_is_exact_on_grid_mpeg1(clip):
     """GRID's MPEG-1 program streams (a real talker; GRID corpus, CC BY 4.0): a seek to a

@@ -13,10 +13,9 @@ from core.speech import SILENCE, Alignment, read_grid_align, write_textgrid
 from core.store import Project, find_recordings, import_recordings
 from workbench.cli import main as cli_main
 
-GRID = Path(__file__).resolve().parents[2] / "shared" / "grid-s1"
+GRID = Path(__file__).resolve().parents[1] / "sample_data" / "grid-s1"  # 30 of ../shared
 CLIPS = ("bbaf3s", "lgaz8p", "pbio5s")   # "bin blue at f three soon", ...
 
-pytestmark = pytest.mark.skipif(not GRID.is_dir(), reason="../shared/grid-s1 not here")
 
 
 @pytest.fixture

@@ -11,8 +11,7 @@ from PySide6 import QtCore
 
 from core.store import Project
 
-GRID = Path(__file__).resolve().parents[2] / "shared" / "grid-s1"
-pytestmark = pytest.mark.skipif(not GRID.is_dir(), reason="../shared/grid-s1 not here")
+GRID = Path(__file__).resolve().parents[1] / "sample_data" / "grid-s1"  # 30 of ../shared
 
 
 def test_import_dialog_lists_plans_imports_and_media_can_go(qtbot, tmp_path, open_window):

@@ -39,7 +39,12 @@ def cmd_import(args) -> int:
             print(f"{p['name']:<16} {p['plan']}")
         return 0
     d = Path(args.project)
-    project = Project.open(d) if Project.is_project(d) else Project.create(d)
+    if Project.is_project(d):
+        project = Project.open(d)
+    elif (d / "project.json").exists():   # a sample folder: its own content first
+        project = Project.create_from_sample(d)
+    else:
+        project = Project.create(d)
     with project:
         report = import_recordings(project, recordings, talker=args.talker,
                                    workers=args.workers, progress=progress_bar(args))
