@@ -306,7 +306,7 @@ def test_v0_database_is_migrated(tmp_path):
     c.executemany("INSERT INTO meta VALUES (?, ?)", [("format", store.FORMAT), ("schema_version", "0")])
     c.close()
     with Project.open(d) as p:
-        assert p.schema_version == 1 and p.media() == []
+        assert p.schema_version == store.SCHEMA_VERSION and p.media() == []
         tables = {r[0] for r in p._conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
         assert {"media", "image_files", "landmarks", "models", "tracks", "alignments",
                 "codebooks"} <= tables
@@ -317,26 +317,51 @@ def test_registered_migration_applies_and_rolls_back(tmp_path, monkeypatch):
     d = tmp_path / "proj"
     with Project.create(d) as p:
         p.set_landmarks(_clip(p).id, 7, _pts())
+    v = store.SCHEMA_VERSION
 
     def broken(conn):
         conn.execute("ALTER TABLE media ADD COLUMN colour TEXT")
         raise ValueError("halfway")
     monkeypatch.setattr(store, "MIGRATIONS", store.MIGRATIONS + [broken])
-    monkeypatch.setattr(store, "SCHEMA_VERSION", 2)
-    with pytest.raises(StoreError, match="migration from schema version 1 to 2 failed.*halfway"):
+    monkeypatch.setattr(store, "SCHEMA_VERSION", v + 1)
+    with pytest.raises(StoreError, match=f"migration from schema version {v} to {v + 1} "
+                                         "failed.*halfway"):
         Project.open(d)
     c = _raw(d / "project.sqlite")
-    assert c.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()[0] == "1"
+    assert c.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()[0] == str(v)
     assert "colour" not in [r[1] for r in c.execute("PRAGMA table_info(media)")]
     c.close()
 
     def add_colour(conn):
         conn.execute("ALTER TABLE media ADD COLUMN colour TEXT NOT NULL DEFAULT 'grey'")
-    monkeypatch.setattr(store, "MIGRATIONS", store.MIGRATIONS[:1] + [add_colour])
+    monkeypatch.setattr(store, "MIGRATIONS", store.MIGRATIONS[:v] + [add_colour])
     with Project.open(d) as p:
-        assert p.schema_version == 2
+        assert p.schema_version == v + 1
         assert p._conn.execute("SELECT colour FROM media").fetchone()[0] == "grey"
         np.testing.assert_array_equal(p.get_landmarks(1, 7).points, _pts())
+
+
+def test_version_1_project_gains_detected_and_accepted_landmarks(tmp_path, monkeypatch):
+    """A project written before proposals existed (schema 1) opens, its landmarks kept, and
+    then holds automatic proposals (kind ``detected``) and accepted ones (user ``accepted``)."""
+    d = tmp_path / "proj"
+    with monkeypatch.context() as m:
+        m.setattr(store, "MIGRATIONS", store.MIGRATIONS[:1])
+        m.setattr(store, "SCHEMA_VERSION", 1)
+        with Project.create(d) as p:
+            p.set_landmarks(_clip(p).id, 7, _pts(), provenance="corrected")
+            with pytest.raises(StoreError):
+                p.set_landmarks(1, 8, _pts(), provenance="detected")
+    with Project.open(d) as p:
+        assert p.schema_version == 2
+        old = p.get_landmarks(1, 7)
+        assert old.provenance == "corrected" and np.array_equal(old.points, _pts())
+        p.set_landmarks(1, 8, _pts() + 1, provenance="detected", source="dlib")
+        p.set_landmarks(1, 8, _pts() + 2, provenance="accepted")
+        assert p.get_landmarks(1, 8, "detected").provenance == "detected"
+        assert p.get_landmarks(1, 8).provenance == "accepted"
+        assert list(p.annotated_frames(1)) == [7, 8]          # proposals are not annotations
+        assert list(p.annotated_frames(1, "detected")) == [8]
 
 
 def test_newer_schema_is_refused(tmp_path):

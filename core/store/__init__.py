@@ -17,5 +17,6 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "sample_import": ["import_sample", "read_manifest"],
     "recordings": ["Recording", "RecordingResult", "ImportReport", "find_recordings",
                    "import_recordings", "VIDEO_SUFFIXES", "SPEECH_SUFFIXES"],
+    "proposals": ["spanning_frames", "propose_frames", "ProposalReport", "accept_proposal"],
     "check": ["CheckReport", "check_project", "PRUNE_MIN_AGE_S"],
 })

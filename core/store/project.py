@@ -19,8 +19,10 @@ writers wait up to :data:`BUSY_TIMEOUT_S` for each other.
 Schema: version :data:`SCHEMA_VERSION` in table ``meta``; ``MIGRATIONS[n]`` upgrades version n
 to n + 1, all pending ones applied in one transaction on open; version 0 is the bare ``meta``
 table :meth:`Project.create` starts from, so every new project runs the migrations. Landmark
-kinds: ``user`` (provenance ``manual`` / ``corrected``), ``predicted`` (``predicted``) and
-``truth`` (``ground_truth``: the synthetic sample's truth, never shown as a user annotation);
+kinds: ``user`` (provenance ``manual`` / ``corrected`` / ``accepted``: a proposal accepted as
+it is), ``predicted`` (``predicted``: tracking), ``detected`` (``detected``: automatic
+proposals, until the user accepts or corrects them) and ``truth`` (``ground_truth``: the
+synthetic sample's truth, never shown as a user annotation);
 ``points`` (n, 2) little-endian float64 x, y in 0-based pixels, NaN = unplaced; ``flags``
 (n,) uint8, :data:`OCCLUDED` | :data:`FIXED`. Times (``added``, ``updated``, ``created``) are
 Unix seconds. Media, arrays, models, tracks, codebooks, alignments and the sample importer are
@@ -46,13 +48,13 @@ from core.store.records import Media, StoreError
 __all__ = ["Project", "LandmarkSet", "FORMAT", "SCHEMA_VERSION", "MIGRATIONS", "OCCLUDED", "FIXED",
            "DB_NAME", "ARRAYS_DIR", "KINDS", "PROVENANCE_KIND", "BUSY_TIMEOUT_S", "CHUNK"]
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 DB_NAME, ARRAYS_DIR = "project.sqlite", "arrays"
 FORMAT = "talking-face-workbench project"
 OCCLUDED, FIXED = 1, 2
-KINDS = ("user", "predicted", "truth")
-PROVENANCE_KIND = {"manual": "user", "corrected": "user", "predicted": "predicted",
-                   "ground_truth": "truth"}
+KINDS = ("user", "predicted", "truth", "detected")
+PROVENANCE_KIND = {"manual": "user", "corrected": "user", "accepted": "user",
+                   "predicted": "predicted", "ground_truth": "truth", "detected": "detected"}
 BUSY_TIMEOUT_S = 10.0
 CHUNK = 2000  # rows per transaction in bulk landmark writes
 _LM_COLS = "media_id, frame, kind, provenance, scheme, n_points, points, flags, updated, source"
@@ -123,8 +125,36 @@ def _v0_to_v1(conn: sqlite3.Connection) -> None:
         conn.execute(stmt)
 
 
+_LANDMARKS_V2 = """
+CREATE TABLE landmarks_v2 (id INTEGER PRIMARY KEY,
+  media_id INTEGER NOT NULL REFERENCES media(id) ON DELETE CASCADE,
+  frame INTEGER NOT NULL CHECK (frame >= 0),
+  kind TEXT NOT NULL CHECK (kind IN ('user', 'predicted', 'truth', 'detected')),
+  provenance TEXT NOT NULL CHECK (
+    (kind = 'user' AND provenance IN ('manual', 'corrected', 'accepted'))
+    OR (kind = 'predicted' AND provenance = 'predicted')
+    OR (kind = 'truth' AND provenance = 'ground_truth')
+    OR (kind = 'detected' AND provenance = 'detected')),
+  scheme TEXT NOT NULL, n_points INTEGER NOT NULL CHECK (n_points > 0),
+  points BLOB NOT NULL CHECK (length(points) = 16 * n_points),
+  flags BLOB NOT NULL CHECK (length(flags) = n_points),
+  updated REAL NOT NULL, source TEXT NOT NULL DEFAULT '',
+  UNIQUE (media_id, kind, frame))
+"""
+
+
+def _v1_to_v2(conn: sqlite3.Connection) -> None:
+    """1 -> 2: landmark kind ``detected`` (automatic proposals, provenance ``detected``) and
+    user provenance ``accepted`` (a proposal the user accepted as it is). SQLite cannot change
+    a CHECK constraint, so the table is rebuilt and its rows copied."""
+    conn.execute(_LANDMARKS_V2)
+    conn.execute("INSERT INTO landmarks_v2 SELECT * FROM landmarks")
+    conn.execute("DROP TABLE landmarks")
+    conn.execute("ALTER TABLE landmarks_v2 RENAME TO landmarks")
+
+
 #: ``MIGRATIONS[n](conn)`` upgrades schema version n to n + 1 inside the open transaction.
-MIGRATIONS: list[Callable[[sqlite3.Connection], None]] = [_v0_to_v1]
+MIGRATIONS: list[Callable[[sqlite3.Connection], None]] = [_v0_to_v1, _v1_to_v2]
 assert len(MIGRATIONS) == SCHEMA_VERSION
 
 

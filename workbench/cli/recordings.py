@@ -112,3 +112,52 @@ def cmd_media(args) -> int:
                   f"{r['size'][0]}x{r['size'][1]}  talker {r['talker'] or '-':<10} "
                   f"alignment {r['alignment'] or '-'}")
     return 0
+
+
+def add_propose(sub) -> None:
+    """``workbench propose``."""
+    pr = sub.add_parser("propose", help="propose iBUG-68 landmarks on frames with dlib's "
+                        "detector and 68-point predictor (stored as 'detected' until accepted; "
+                        "the predictor's training data excludes commercial use)")
+    pr.add_argument("project", help="a project folder")
+    pr.add_argument("--media", action="append", metavar="NAME",
+                    help="only this media (repeatable; default every media)")
+    pr.add_argument("--talker", help="only the media of this talker")
+    pr.add_argument("--frames", type=int, default=20,
+                    help="how many frames, spread over the recordings (default 20)")
+    pr.add_argument("--accept", action="store_true",
+                    help="store them as the user's (provenance 'accepted'), so training uses "
+                         "them; frames the user annotated are left alone")
+    pr.add_argument("--json", action="store_true")
+    pr.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    pr.set_defaults(func=cmd_propose)
+
+
+def cmd_propose(args) -> int:
+    from core.shape import proposals_available
+    from core.store import Project, propose_frames, spanning_frames
+
+    ok, why = proposals_available()
+    if not ok:
+        raise CommandError(why)
+    if not Project.is_project(args.project):
+        raise CommandError(f"{args.project}: not a project folder (no project.sqlite)")
+    with Project.open(args.project) as project:
+        media = [project.get_media(n) for n in args.media] if args.media else project.media()
+        if args.talker:
+            media = [m for m in media if m.attributes.get("source", m.name) == args.talker]
+        if not media:
+            raise CommandError(f"{args.project}: no media to propose on"
+                               + (f" for talker {args.talker!r}" if args.talker else ""))
+        report = propose_frames(project, spanning_frames(media, args.frames),
+                                accept=args.accept, progress=progress_bar(args))
+    d = report.to_dict()
+    if args.json:
+        print(json.dumps(d, indent=1))
+        return 0
+    kind = "accepted as annotations" if args.accept else "stored as proposals (detected)"
+    print(f"{len(report.proposed)} frames {kind}, {report.ms_per_frame:.0f} ms per frame; "
+          f"no face on {len(report.no_face)}; {len(report.kept_user)} user annotations kept")
+    for name, f in report.no_face:
+        print(f"  no face: {name} frame {f + 1}")
+    return 0
