@@ -15,6 +15,9 @@ fi
 PKGS=(
   # Qt offscreen / xcb basics
   libgl1 libegl1 libxkbcommon0 libglib2.0-0 libfontconfig1 libfreetype6 libdbus-1-3 fonts-dejavu-core
+  # Qt's xcb platform (a real window on an X11 desktop; Qt 6.5+ needs libxcb-cursor0)
+  libxkbcommon-x11-0 libx11-xcb1 libxcb-cursor0 libxcb-icccm4 libxcb-image0 libxcb-keysyms1
+  libxcb-randr0 libxcb-render-util0 libxcb-shape0 libxcb-xinerama0 libxcb-xkb1 libxcb-xfixes0
   # QtMultimedia (audio preview)
   libva2 libva-drm2 libpulse0 libxrandr2 libxext6
   # speech: Festival with the kal diphone voice and the CMU lexicon

@@ -490,3 +490,18 @@ def test_readers_return_writable_arrays(tmp_path):
     pts = read_landmarks(p)
     pts[0, 0] = 7.0  # must not raise (LandmarkGroup arrays are read-only, this is a copy)
     assert read_landmarks(p)[0, 0] == 1.0
+
+
+def test_written_files_get_normal_permissions(tmp_path):
+    """Not the 0600 of the temporary file: a new file gets 0666 less the umask, a replaced one
+    keeps its mode (user report: exported .pts were unreadable to the group)."""
+    import stat
+
+    from core.media.atomic import FILE_MODE
+
+    p = tmp_path / "new.pts"
+    write_pts(p, np.array([[1.0, 2.0]]))
+    assert stat.S_IMODE(p.stat().st_mode) == FILE_MODE and FILE_MODE & 0o044
+    os.chmod(p, 0o640)
+    write_pts(p, np.array([[3.0, 4.0]]))
+    assert stat.S_IMODE(p.stat().st_mode) == 0o640

@@ -475,3 +475,17 @@ def test_import_sample_elsewhere_is_all_or_nothing(sample, tmp_path):
         with pytest.raises(StoreError, match="'carphone' already exists"):
             p.import_sample(d)
         assert [m.name for m in p.media()] == ["carphone"] and p.get_meta("sample") is None
+
+
+def test_points_far_outside_the_frame_are_refused(tmp_path):
+    """A .pts with every point at (1e7, -5e6) was accepted; a point a little off the frame
+    (a jaw point past the edge) is still fine."""
+    with Project.create(tmp_path / "p") as p:
+        m = _clip(p)
+        bad = np.tile([[1e7, -5e6]], (68, 1))
+        with pytest.raises(StoreError, match=r"68 points lie far outside the \d+x\d+ frame"):
+            p.set_landmarks(m.id, 0, bad)
+        near = _pts()
+        near[0] = (-5.0, m.height + 3.0)
+        p.set_landmarks(m.id, 0, near)
+        assert p.get_landmarks(m.id, 0) is not None

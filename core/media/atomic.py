@@ -1,6 +1,7 @@
 """Atomic file writes: write to a temporary file in the same folder, fsync, rename.
 
-A reader (or a crash) never sees a half-written file: either the old content or the new.
+A reader (or a crash) never sees a half-written file: either the old content or the new. The
+file gets normal permissions (a replaced file keeps its own), not the 0600 of a temporary file.
 """
 from __future__ import annotations
 
@@ -10,7 +11,13 @@ import tempfile
 from pathlib import Path
 from typing import IO, Iterator
 
-__all__ = ["atomic_open", "atomic_write_bytes", "atomic_write_text"]
+__all__ = ["atomic_open", "atomic_write_bytes", "atomic_write_text", "FILE_MODE"]
+
+_UMASK = os.umask(0o022)  # read once (setting it is process-wide, so never again)
+os.umask(_UMASK)
+#: what a new file gets: the user's normal permissions (0o666 less the umask), not the 0600 of
+#: a temporary file
+FILE_MODE = 0o666 & ~_UMASK
 
 
 @contextlib.contextmanager
@@ -34,6 +41,11 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", encoding: str | None =
             yield fh
             fh.flush()
             os.fsync(fh.fileno())
+        try:  # a replaced file keeps its mode; a new one gets the user's normal permissions
+            mode = path.stat().st_mode & 0o7777
+        except FileNotFoundError:
+            mode = FILE_MODE
+        os.chmod(tmp, mode)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

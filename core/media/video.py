@@ -29,7 +29,7 @@ from typing import Iterable, Iterator, Optional, Union
 import av
 import numpy as np
 
-from core.media.atomic import atomic_open
+from core.media.atomic import FILE_MODE, atomic_open
 from core.media.progress import CancelFn, ProgressFn, Reporter
 
 __all__ = ["VideoError", "VideoInfo", "probe", "write_video", "read_audio", "write_wav",
@@ -41,8 +41,6 @@ _AAC_RATES = (96000, 88200, 64000, 48000, 44100, 32000, 24000, 22050, 16000, 120
               7350)
 
 
-_UMASK = os.umask(0o022)
-os.umask(_UMASK)
 
 
 class VideoError(ValueError):
@@ -341,7 +339,7 @@ def write_video(path: Union[str, os.PathLike], frames: Iterable[np.ndarray],
         container = None
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp made it 0600; give it normal permissions
+        os.chmod(tmp, FILE_MODE)  # mkstemp made it 0600; give it normal permissions
         os.replace(tmp, path)
     except av.FFmpegError as exc:
         raise VideoError(f"{path}: cannot write video ({exc})") from exc

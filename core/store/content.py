@@ -129,6 +129,7 @@ class ProjectContent:
         with self._tx() as c:
             c.execute("DELETE FROM media WHERE id = ?", (m.id,))
         self._frames.pop(m.id, None)
+        self._sizes.pop(m.id, None)
         if m.id in self._readers:
             self._readers.pop(m.id).close()
 
@@ -142,6 +143,7 @@ class ProjectContent:
             raise StoreError(f"{self.directory}: a media named {new_name!r} already exists")
         with self._tx() as c:
             c.execute("UPDATE media SET name = ? WHERE id = ?", (new_name, m.id))
+        self._frames.pop(m.id, None)
         return self.get_media(m.id)
 
     def media_dependents(self, media: str | int | Media) -> dict[str, int]:

@@ -186,6 +186,7 @@ class Project(ProjectContent):
         self._conn = conn
         self._readers: OrderedDict[int, Any] = OrderedDict()
         self._frames: dict[int, tuple[str, int]] = {}
+        self._sizes: dict[int, tuple] = {}
 
     # ------------------------------------------------------------------ lifecycle
     @classmethod
@@ -337,6 +338,13 @@ class Project(ProjectContent):
         self._frames[m.id] = (m.name, m.n_frames)
         return m.id, m.name, m.n_frames
 
+    def _frame_size(self, mid: int) -> tuple:
+        """(width, height) of a media's frames, pixels (None if unknown), cached."""
+        if mid not in self._sizes:
+            rows = self._q("SELECT width, height FROM media WHERE id = ?", (mid,))
+            self._sizes[mid] = tuple(rows[0]) if rows else (None, None)
+        return self._sizes[mid]
+
     def _row(self, media, frame, points, flags, provenance, scheme, source, now) -> tuple:
         mid, name, n_frames = self._media_frames(media)
         where = f"{self.directory}: media {name!r} frame {frame}"
@@ -358,6 +366,14 @@ class Project(ProjectContent):
         if np.isinf(pts).any():
             raise StoreError(f"{where}: infinite coordinates (use NaN for an unplaced point)")
         pts[np.isnan(pts).any(axis=1)] = np.nan
+        w, h = self._frame_size(mid)
+        if w and h:  # a point may stray off the frame a little, not by a frame's size
+            fin = pts[np.isfinite(pts).all(axis=1)]
+            far = (fin[:, 0] < -w) | (fin[:, 0] > 2 * w) | (fin[:, 1] < -h) | (fin[:, 1] > 2 * h)
+            if far.any():
+                x, y = fin[far][0]
+                raise StoreError(f"{where}: {int(far.sum())} points lie far outside the {w}x{h} "
+                                 f"frame (e.g. x={x:g}, y={y:g})")
         fl = np.zeros(n, np.uint8) if flags is None else np.asarray(flags)
         if fl.shape != (n,) or not (np.issubdtype(fl.dtype, np.integer) or fl.dtype == bool):
             raise StoreError(f"{where}: flags must be {n} integers, got {fl.dtype} {fl.shape}")

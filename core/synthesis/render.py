@@ -236,12 +236,12 @@ def open_background(path):
     as one (H, W, 3) uint8 frame, else a video (checked readable here, read when rendering).
     :class:`RenderError` naming the file if it is neither."""
     from core.media.video import VideoError, probe
-    from core.shape.dataset import DatasetError, read_image
+    from core.shape.dataset import IMAGE_EXTENSIONS, DatasetError, read_image
 
     p = Path(path)
     if not p.is_file():
         raise RenderError(f"{p}: background file not found")
-    if p.suffix.lower() in (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"):
+    if p.suffix.lower() in IMAGE_EXTENSIONS:
         try:
             return read_image(p)
         except DatasetError as exc:
