@@ -69,7 +69,7 @@ class ImportRecordingsDialog(QtWidgets.QDialog):
         self.folder_button = QtWidgets.QPushButton("Add folder...")
         self.transcripts_button = QtWidgets.QPushButton("Transcripts folder...")
         self.talker = QtWidgets.QLineEdit()
-        self.talker.setPlaceholderText("talker (default: each recording's name)")
+        self.talker.setPlaceholderText("talker (default: the folder's name)")
         for w in (self.files_button, self.folder_button, self.transcripts_button):
             row.addWidget(w)
         row.addWidget(QtWidgets.QLabel("Talker:"))

@@ -190,12 +190,14 @@ def import_recordings(project, recordings: Sequence[Recording], *, talker: str |
                       cancel: CancelFn | None = None) -> ImportReport:
     """Add ``recordings`` to ``project`` (a :class:`core.store.Project`) and store their
     alignments; see the module docstring. ``talker``: the ``source`` of every media (default:
-    each recording's own name). ``workers``: alignment processes (default: the cores, at most
+    the name of the folder the recordings are in: one person per folder). ``workers``: alignment processes (default: the cores, at most
     the recordings to align). Cancelling stops after the recording in hand; what was stored
     stays."""
     t0 = time.perf_counter()
     rep = Reporter(progress, cancel)
     report = ImportReport()
+    if talker is None and recordings:  # one person per folder of recordings
+        talker = Path(os.path.commonpath([str(r.video.parent) for r in recordings])).name
     existing = {m.name for m in project.media()}
     todo: list[tuple[Recording, RecordingResult]] = []
     n = max(len(recordings), 1)
@@ -209,7 +211,7 @@ def import_recordings(project, recordings: Sequence[Recording], *, talker: str |
         try:
             phones = _read_phones(rec.speech) if rec.kind == "phones" else None
             m = project.add_video(rec.video, rec.name,
-                                  attributes={"source": talker or rec.name, "recording": True})
+                                  attributes={"source": talker, "recording": True})
         except (StoreError, ValueError, OSError) as exc:  # format errors are ValueErrors
             res.error = str(exc).replace(f"{project.directory}: ", "", 1)
             continue

@@ -15,7 +15,8 @@ def add_import(sub) -> None:
     im.add_argument("project", help="the project folder (created if it does not exist)")
     im.add_argument("paths", nargs="+", metavar="PATH",
                     help="video files, or folders searched for them")
-    im.add_argument("--talker", help="who speaks in them (default: each recording's name)")
+    im.add_argument("--talker", help="who speaks in them (default: the name of the folder "
+                    "they are in)")
     im.add_argument("--transcripts", metavar="DIR",
                     help="look for alignments and transcripts (same stem) here too")
     im.add_argument("--workers", type=int, help="alignment processes (default: the cores)")

@@ -21,6 +21,36 @@ __all__ = ["CellImage", "HeatmapPanel", "PairPlot", "viseme_order"]
 LEFT = QtCore.Qt.MouseButton.LeftButton
 
 
+class VerticalLabelAxis(pg.AxisItem):
+    """A top or bottom axis whose tick labels stand upright (read bottom to top), so 40
+    phoneme columns a few pixels wide are labelled without overlapping."""
+
+    def __init__(self, orientation: str, **kwargs):
+        super().__init__(orientation, **kwargs)
+        self.setHeight(26)
+
+    def drawPicture(self, p, axisSpec, tickSpecs, textSpecs):
+        super().drawPicture(p, axisSpec, tickSpecs, [])
+        p.setRenderHint(QtGui.QPainter.RenderHint.TextAntialiasing, True)
+        if self.style.get("tickFont") is not None:
+            p.setFont(self.style["tickFont"])
+        p.setPen(self.textPen())
+        bottom = self.orientation == "bottom"
+        for rect, _flags, text in textSpecs:
+            p.save()
+            c = rect.center()
+            p.translate(c.x(), self.height() - 1 if not bottom else 1)
+            p.rotate(-90)
+            w = p.fontMetrics().horizontalAdvance(text)
+            align = QtCore.Qt.AlignmentFlag.AlignVCenter
+            box = QtCore.QRectF(-w - 1 if bottom else 1, -6, w, 12)
+            if bottom:
+                box.moveLeft(-w - 1)
+            p.drawText(box, align | (QtCore.Qt.AlignmentFlag.AlignRight if bottom else
+                                     QtCore.Qt.AlignmentFlag.AlignLeft), text)
+            p.restore()
+
+
 def viseme_order(phonemes: list[str]) -> tuple[list[int], list[int]]:
     """Indices of ``phonemes`` grouped by viseme class (MPEG-4 order, members in class order)
     and the display positions where a new class starts (after the first)."""
@@ -111,7 +141,8 @@ class HeatmapPanel(QtWidgets.QWidget):
         self.glw = pg.GraphicsLayoutWidget()
         self.glw.setBackground("w")
         self.glw.setMinimumSize(300, 300)
-        self.plot = self.glw.addPlot()
+        self.plot = self.glw.addPlot(axisItems={"bottom": VerticalLabelAxis("bottom"),
+                                                "top": VerticalLabelAxis("top")})
         self.plot.setMenuEnabled(False)
         self.plot.hideButtons()
         self.vb = self.plot.getViewBox()

@@ -93,7 +93,14 @@ def train(settings: TrainSettings, project=None, training_data: Optional[Trainin
                             max_appearance_modes=s.max_appearance_modes, names=list(names),
                             progress=rep.sub(0.3, 1.0).step, cancel=cancel,
                             provenance={"source": "workbench model view", "skipped": skipped})
-    note = f"{len(shapes)} frames" + "".join(f", {n} skipped ({w})" for w, n in skipped.items())
+    media = sorted({str(n).rsplit(":", 1)[0] for n in names if ":" in str(n)})
+    where = ""
+    if media:
+        shown = ", ".join(media[:4]) + (f" and {len(media) - 4} more" if len(media) > 4 else "")
+        talker = f" of talker {source}" if source not in (None, "auto") else ""
+        where = f" from {len(media)} media{talker} ({shown})"
+    note = f"{len(shapes)} frames{where}" + "".join(f", {n} skipped ({w})"
+                                                    for w, n in skipped.items())
     return model, note
 
 

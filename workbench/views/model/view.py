@@ -20,6 +20,9 @@ from workbench.views.model.export import (check_animation_path, sweep_values, wr
 from workbench.views.model.mode_column import STEPS_PER_SD, ModeColumn
 from workbench.views.model.training import TrainPanel, TrainSettings, show_error
 
+#: the variance plot's y range over 100%, room for the legend
+Y_HEADROOM = 1.32
+
 __all__ = ["ModelView", "NO_MODEL_TEXT"]
 
 NO_MODEL_TEXT = "No model yet: press Train (needs annotated frames)"
@@ -157,8 +160,10 @@ class ModelView(QtWidgets.QWidget):
         self.plot = pg.PlotWidget()
         self.plot.setLabel("left", "variance explained (%)")
         self.plot.setLabel("bottom", "mode")
-        self.plot.addLegend(offset=(-10, -30))
-        self.plot.setYRange(0, 100)
+        # the legend in two columns above the 100% line, where no bar or curve goes
+        self.plot.addLegend(offset=(40, 2), colCount=2)
+        self.plot.getAxis("left").setTicks([[(v, str(v)) for v in range(0, 101, 20)]])
+        self.plot.setYRange(0, 100 * Y_HEADROOM, padding=0)
         made = []
         for what, colour, sym in (("shape", (80, 160, 255), "o"),
                                   ("appearance", (255, 150, 60), "s")):
@@ -203,8 +208,12 @@ class ModelView(QtWidgets.QWidget):
             x = np.arange(1, len(ex) + 1, dtype=float)
             bars.setOpts(x=x + dx, height=100 * ex, width=0.4)
             curve.setData(x, 100 * np.cumsum(ex))
-        self.plot.setXRange(0.4, max(len(sx), len(sa), 1) + 0.6)
-        self.plot.setYRange(0, 100)
+        n = max(len(sx), len(sa), 1)
+        step = 1 if n <= 12 else 5 if n <= 60 else 10  # whole modes, from 1
+        self.plot.getAxis("bottom").setTicks(
+            [[(v, str(v)) for v in [1, *range(step, n + 1, step)] if v <= n]])
+        self.plot.setXRange(0.4, n + 0.6)
+        self.plot.setYRange(0, 100 * Y_HEADROOM, padding=0)
         h, w = model.appearance.warp.mask.shape
         k = self.display_scale
         pad = int(round(0.12 * max(h, w) * k))
