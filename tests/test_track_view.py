@@ -162,7 +162,7 @@ def test_the_frames_worth_review_are_listed_and_a_click_goes_there(qtbot, window
     want = suggest_frames(view.arrays, k=15, min_gap=3)
     assert want and view.suggestions.count() == len(want)
     for k, (frame, why, score) in enumerate(want):
-        assert view.suggestions.item(k).text() == f"{frame}: {why} ({score:.2f})"
+        assert view.suggestions.item(k).text() == f"{frame + 1}: {why} ({score:.2f})"
     annotated = set(s.project.annotated_frames(s.media.id).tolist())
     assert not annotated & {f for f, _, _ in want}             # annotated frames are not listed
     item = view.suggestions.item(len(want) - 1)

@@ -104,13 +104,14 @@ class MainWindow(QtWidgets.QMainWindow):
         undo = self.session.undo_stack.createUndoAction(self, "&Undo")
         undo.setShortcut(QtGui.QKeySequence.StandardKey.Undo)
         redo = self.session.undo_stack.createRedoAction(self, "&Redo")
-        redo.setShortcut(QtGui.QKeySequence("Ctrl+Shift+Z"))
+        redo.setShortcuts([QtGui.QKeySequence("Ctrl+Shift+Z"), QtGui.QKeySequence("Ctrl+Y")])
         e.addAction(undo)
         e.addAction(redo)
         self.addAction(undo)
         self.addAction(redo)
         self.shortcuts.note("All", "Ctrl+Z", "Undo")
         self.shortcuts.note("All", "Ctrl+Shift+Z", "Redo")
+        self.shortcuts.note("All", "Ctrl+Y", "Redo")
         v = mb.addMenu("&View")
         for i, name in enumerate(self.views):
             self._action(v, name, f"Ctrl+{i + 1}", lambda i=i: self.tabs.setCurrentIndex(i),
@@ -331,6 +332,10 @@ def _excepthook(exc_type, exc, tb) -> None:
 
 def run_gui(project: str | None, screenshot_dir: str | None = None, frame: int | None = None,
             media: str | None = None) -> int:
+    import os
+
+    if screenshot_dir and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")  # screenshots need no display
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
     app.setOrganizationName(ORG)
     app.setApplicationName(APP)

@@ -28,6 +28,7 @@ class SeekBar(QtWidgets.QWidget):
         self.setMinimumHeight(28)
         self.setSizePolicy(QtWidgets.QSizePolicy.Policy.Expanding, QtWidgets.QSizePolicy.Policy.Fixed)
         self.setToolTip("Click or drag to seek; ticks mark annotated frames")
+        self.setMouseTracking(True)     # the frame under the mouse, in a tooltip
 
     def set_frames(self, n_frames: int) -> None:
         self.n_frames = max(int(n_frames), 1)
@@ -105,5 +106,16 @@ class SeekBar(QtWidgets.QWidget):
         self.seek.emit(self.frame_at(ev.position().x()))
 
     def mouseMoveEvent(self, ev) -> None:
+        frame = self.frame_at(ev.position().x())
         if ev.buttons() & QtCore.Qt.MouseButton.LeftButton:
-            self.seek.emit(self.frame_at(ev.position().x()))
+            self.seek.emit(frame)
+        else:
+            QtWidgets.QToolTip.showText(ev.globalPosition().toPoint(), self.frame_tip(frame), self)
+
+    def frame_tip(self, frame: int) -> str:
+        """What the bar says of 0-based ``frame``: numbered from 1, as the frame counter."""
+        what = " (annotated)" if frame in self.marks else ""
+        if self.metric_values is not None and 0 <= frame < len(self.metric_values) \
+                and np.isfinite(self.metric_values[frame]):
+            what += f", strip {self.metric_values[frame]:.3g}"
+        return f"frame {frame + 1} / {self.n_frames}{what}"

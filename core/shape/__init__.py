@@ -1,5 +1,6 @@
 """Shapes: landmark schemes (``ibug68``, ``mouth38``), landmark files (iBUG ``.pts``, LJSON,
-CSV), similarity transforms and Procrustes alignment, annotated image folders.
+CSV), similarity transforms and Procrustes alignment, annotated image folders, and a first
+shape without a model (Haar face boxes, the scheme's template placed in a box).
 
 Takes landmark files and images; gives ``points : (n_points, 2) float, x then y, pixels`` with
 the scheme that names them. Stands on :mod:`core.media`.
@@ -17,4 +18,9 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "dataset": ["AnnotatedSet", "DatasetError", "load_annotated_folder", "read_image",
                 "IMAGE_EXTENSIONS", "to_scheme", "project_training_data", "media_source",
                 "default_training_source"],
+    "placement": ["FaceTemplate", "detect_faces", "load_template", "place_template",
+                  "build_template", "calibrate_template", "make_template", "write_template",
+                  "upright_sample", "level_angle", "TEMPLATE_PATH", "DETECTOR", "BOX_KINDS"],
+    "proposals": ["LandmarkProposer", "Proposal", "proposals_available", "PROPOSAL_LICENCE",
+                  "INSTALL_PROPOSALS"],
 })

@@ -2,12 +2,14 @@
 
 Every edit is a :class:`~workbench.commands.SetLandmarksCommand` on the session's undo stack,
 persisted to the store at once. Frames load in the background (only the latest request counts).
+A click on a point's marker (its drawn radius on screen, at any zoom) selects it, any other
+click places the next point, and the hint line says which before the click. A first shape
+comes from the face detector or a dragged box (:mod:`.first_shape`); the legend names the
+colours and Help shows the scheme's numbered diagram (:mod:`.diagram`).
 """
 from __future__ import annotations
 
-import re
 import time
-from pathlib import Path
 
 import numpy as np
 import pyqtgraph as pg
@@ -15,8 +17,11 @@ from PySide6 import QtCore, QtWidgets
 
 from core.shape import get_scheme
 from workbench.commands import LandmarkState, SetLandmarksCommand, state_of
-from workbench.items import FIXED, OCCLUDED, LandmarkOverlay
+from workbench.items import FIXED, OCCLUDED, LandmarkOverlay, point_colours
 from workbench.seekbar import SeekBar
+from workbench.views.annotate import files, hints, tools
+from workbench.views.annotate.first_shape import FirstShapeTool
+from workbench.views.annotate.legend import SchemeLegend
 
 __all__ = ["AnnotateView"]
 
@@ -37,6 +42,8 @@ class AnnotateView(QtWidgets.QWidget):
         self._step, self._last_step = 1.0, 0.0
         self._fit_pending = False
         self._shown = -1
+        self._over_image = False
+        self.first_shape = FirstShapeTool(self)
         self._build()
         self._bind(shortcuts)
         session.mediaChanged.connect(self._on_media)
@@ -44,7 +51,10 @@ class AnnotateView(QtWidgets.QWidget):
         session.landmarksChanged.connect(self._on_landmarks)
         session.projectChanged.connect(self._on_project)
         loader.frameReady.connect(self._on_frame_ready)
-        loader.failed.connect(lambda m, i, msg: self._error(f"Cannot read frame {i}: {msg}"))
+        loader.failed.connect(lambda m, i, msg: self._error(f"Cannot read frame {i + 1}: {msg}"))
+        self.first_shape.placed.connect(self._on_first_shape)
+        self.first_shape.waiting.connect(self._on_box_wait)
+        self.first_shape.message.connect(self.session.status.emit)
 
     # --- layout -------------------------------------------------------------------------
     def _build(self) -> None:
@@ -59,6 +69,9 @@ class AnnotateView(QtWidgets.QWidget):
         bar.addWidget(self.frame_label)
         bar.addStretch(1)
         for text, slot, tip in (
+                ("Place first shape", self.place_first_shape,
+                 "Place the scheme's template in the face the detector finds (I), or in a box "
+                 "you drag (Shift+I); with a model, fit it from there"),
                 ("Copy previous", self.copy_previous, "Copy the previous annotated frame (C)"),
                 ("Propagate", self.propagate, "Optical flow to the next frame (P)"),
                 ("Fit model", self.fit_model, "Fit the current model, keeping fixed points (F)"),
@@ -86,7 +99,13 @@ class AnnotateView(QtWidgets.QWidget):
         self.overlay.dragMoved.connect(self._on_drag_move)
         self.overlay.dragFinished.connect(self._on_drag_finish)
         self.overlay.rubberBand.connect(self._on_band)
+        self.overlay.boxDrawn.connect(self.first_shape.take_box)
+        self.overlay.hovered.connect(self._on_hover)
+        self.overlay.left.connect(self._on_hover_left)
         lay.addWidget(self.canvas, 1)
+        self.legend = SchemeLegend()
+        self.legend.set_scheme(self.scheme)
+        lay.addWidget(self.legend)
         self.seekbar = SeekBar()
         self.seekbar.seek.connect(self.session.set_frame)
         lay.addWidget(self.seekbar)
@@ -110,7 +129,12 @@ class AnnotateView(QtWidgets.QWidget):
         sc.add(self, v, "O", "Toggle occluded on the selection", self.toggle_occluded)
         sc.add(self, v, "Del", "Remove the selected points", self.delete_selected)
         sc.add(self, v, "Ctrl+A", "Select all points", self.select_all)
-        sc.add(self, v, "Esc", "Clear the selection", self.clear_selection)
+        sc.add(self, v, "Esc", "Clear the selection (or stop waiting for a face box)",
+               self.clear_selection)
+        sc.add(self, v, "I", "Place a first shape in the face the detector finds (then fit the "
+               "model, if any)", self.place_first_shape)
+        sc.add(self, v, "Shift+I", "Place a first shape in a box you drag around the face",
+               self.place_first_shape_in_box)
         sc.add(self, v, "R", "Rotate the selection 2 degrees clockwise", lambda: self.transform(rotate=2))
         sc.add(self, v, "Shift+R", "Rotate the selection 2 degrees anticlockwise",
                lambda: self.transform(rotate=-2))
@@ -120,10 +144,17 @@ class AnnotateView(QtWidgets.QWidget):
                        ("Shift+Down", (0, 1))):
             sc.add(self, v, key, "Nudge the selection 1 px", lambda d=d: self.transform(shift=d), True)
         sc.add(self, v, "Z", "Zoom to fit the frame", self.fit_view)
-        sc.note(v, "Click", "Place the next unplaced point / select a point (Ctrl adds)")
+        sc.note(v, "Click", "On a point's marker: select it (Ctrl adds); elsewhere: place the "
+                "next point (the hint line says which before you click)")
         sc.note(v, "Drag point", "Move it (or the whole selection); it becomes fixed")
         sc.note(v, "Shift+drag", "Select the points in a rectangle")
         sc.note(v, "Wheel / drag", "Zoom / pan")
+        sc.add_page("Landmark scheme", self._scheme_page)
+
+    def _scheme_page(self) -> QtWidgets.QWidget:
+        from workbench.views.annotate.diagram import SchemeDiagram
+
+        return SchemeDiagram(self.scheme)
 
     # --- session -> view ----------------------------------------------------------------
     def _on_project(self) -> None:
@@ -200,8 +231,9 @@ class AnnotateView(QtWidgets.QWidget):
         m, p = self.session.media, self.session.project
         row = p.get_landmarks(m.id, self.session.frame, kind="user")
         self.state = state_of(row)
-        if row is not None:
+        if row is not None and row.scheme != self.scheme.name:
             self.scheme = get_scheme(row.scheme)
+            self.legend.set_scheme(self.scheme)
         pred = None if row is not None else p.get_landmarks(m.id, self.session.frame, kind="predicted")
         self.predicted = state_of(pred)
         n = self.scheme.n_points
@@ -211,32 +243,38 @@ class AnnotateView(QtWidgets.QWidget):
 
     def _redraw(self) -> None:
         shown = self.state or self.predicted
-        edges, names = self.scheme.edges(), self.scheme.point_names
+        edges, colours = self.scheme.edges(), point_colours(self.scheme)
         if shown is None:
-            self.overlay.set_data(np.full((0, 2), np.nan), edges=edges, names=names)
+            self.overlay.set_data(np.full((0, 2), np.nan), edges=edges, colours=colours)
         else:
             self.overlay.set_data(shown.points, shown.flags, self.selected & (self.state is not None),
-                                  edges=edges, names=names, editable=True,
-                                  muted=self.state is None)
+                                  edges=edges, editable=True, muted=self.state is None,
+                                  colours=colours if len(colours) == len(shown.points) else None)
+        self._update_hint()
+
+    def _on_hover(self, _index: int) -> None:
+        self._over_image = True
+        self._update_hint()
+
+    def _on_hover_left(self) -> None:
+        self._over_image = False
         self._update_hint()
 
     def _update_hint(self) -> None:
+        """What a click does where the mouse is (said before the click), then the frame's
+        state (:mod:`.hints`)."""
         if self.session.media is None:
             self.hint.setText("Open a project (File > Open) or the sample project.")
             return
-        if self.state is None:
-            extra = " Predicted points shown in grey: edit them to correct." if self.predicted else ""
-            self.hint.setText("Not annotated: click to place point 0 "
-                              f"({self.scheme.point_names[0]}), or press C to copy the previous "
-                              "annotated frame." + extra)
+        if self.overlay.box_mode():
+            self.hint.setText(hints.BOX_HINT)
             return
-        todo = np.flatnonzero(~np.isfinite(self.state.points).all(axis=1))
-        if len(todo):
-            self.hint.setText(f"{len(todo)} points to place; next: {todo[0]} "
-                              f"({self.scheme.point_names[todo[0]]}). Drag to move; Ctrl+Z undoes.")
-        else:
-            self.hint.setText(f"All {len(self.state.points)} points placed ({self.state.provenance}); "
-                              f"{int(self.selected.sum())} selected.")
+        shown = self.state or self.predicted
+        action = hints.click_action(self.scheme, None if shown is None else shown.points,
+                                    self.overlay.hovered_marker(), self.state is None
+                                    and self.predicted is not None, self._over_image)
+        state = hints.frame_state(self.scheme, self.state, self.predicted, int(self.selected.sum()))
+        self.hint.setText(f"{action[0].upper()}{action[1:]}.  {state}")
 
     # --- edits --------------------------------------------------------------------------
     def _editable_state(self) -> LandmarkState:
@@ -316,6 +354,7 @@ class AnnotateView(QtWidgets.QWidget):
         self._redraw()
 
     def clear_selection(self) -> None:
+        self.first_shape.cancel()
         self.selected[:] = False
         self._redraw()
 
@@ -378,71 +417,49 @@ class AnnotateView(QtWidgets.QWidget):
             self.vb.setRange(QtCore.QRectF(0, 0, w, h), padding=0.02)
 
     # --- tools --------------------------------------------------------------------------
+    def place_first_shape(self) -> None:
+        """The scheme's template in the largest face the detector finds on this frame (none:
+        wait for a dragged box); one undoable command, then a fit if there is a model."""
+        if self.session.media is not None:
+            self.first_shape.detect(self.image, self.scheme)
+
+    def place_first_shape_in_box(self) -> None:
+        """Wait for a box dragged around the face, then place the template in it."""
+        if self.session.media is not None:
+            self.first_shape.ask_box(self.scheme)
+
+    def _on_box_wait(self, waiting: bool) -> None:
+        self.overlay.set_box_mode(waiting)
+        self._update_hint()
+
+    def _on_first_shape(self, points: np.ndarray, how: str) -> None:
+        n = self.scheme.n_points
+        had = 0 if self.state is None else int(np.isfinite(self.state.points).all(axis=1).sum())
+        self.selected[:] = False
+        self.commit(LandmarkState(points, np.zeros(n, np.uint8), "manual", self.scheme.name),
+                    "Place first shape")
+        said = f"Placed the {self.scheme.name} template {how}"
+        if had:
+            said += f", replacing {had} points (Ctrl+Z restores them)"
+        model = self.session.model
+        if model is not None and model.n_points == n and self.image is not None:
+            self.fit_model()
+            said += "; fitted the current model from there (Ctrl+Z: back to the template)"
+        else:
+            said += "; drag the points onto the face (a model fits them: Model view, then F)"
+        self.session.status.emit(said)
+
     def copy_previous(self) -> None:
-        m = self.session.media
-        if m is None:
-            return
-        frames = self.session.project.annotated_frames(m.id)
-        prev = frames[frames < self.session.frame]
-        if not len(prev):
-            self.session.status.emit("No earlier annotated frame to copy from")
-            return
-        row = self.session.project.get_landmarks(m.id, int(prev[-1]), kind="user")
-        st = state_of(row)
-        st = LandmarkState(st.points, st.flags & ~np.uint8(FIXED), "manual", st.scheme)
-        self.commit(st, f"Copy landmarks of frame {int(prev[-1]) + 1}")
+        """Copy the landmarks of the previous annotated frame (fixed flags dropped)."""
+        tools.copy_previous(self)
 
     def propagate(self) -> None:
         """Track the points to the next frame with pyramidal Lucas-Kanade; go there."""
-        import cv2
-
-        m, p = self.session.media, self.session.project
-        if m is None or self.state is None or self.session.frame + 1 >= m.n_frames:
-            return
-        nxt = self.session.frame + 1
-        a = cv2.cvtColor(p.read_frame(m, self.session.frame), cv2.COLOR_RGB2GRAY)
-        b = cv2.cvtColor(p.read_frame(m, nxt), cv2.COLOR_RGB2GRAY)
-        pts = self.state.points
-        ok = np.isfinite(pts).all(axis=1)
-        new = pts.copy()
-        moved, status, _ = cv2.calcOpticalFlowPyrLK(a, b, pts[ok].astype(np.float32).reshape(-1, 1, 2),
-                                                    None, winSize=(21, 21), maxLevel=3)
-        good = status.ravel() == 1
-        tracked = moved.reshape(-1, 2)
-        idx = np.flatnonzero(ok)
-        new[idx[good]] = tracked[good]
-        st = LandmarkState(new, self.state.flags & ~np.uint8(FIXED), "manual", self.state.scheme)
-        before = state_of(p.get_landmarks(m.id, nxt, kind="user"))
-        self.session.undo_stack.push(SetLandmarksCommand(self.session, m.id, nxt, before, st,
-                                                         f"Propagate to frame {nxt + 1}"))
-        self.session.set_frame(nxt)
+        tools.propagate(self)
 
     def fit_model(self) -> None:
         """Fit the current model from the current points; user-fixed points stay put."""
-        model = self.session.model
-        if model is None or self.state is None or self.image is None:
-            self.session.status.emit("Fitting needs a model (Model view) and placed points")
-            return
-        st = self.state.copy()
-        pts = st.points
-        if not np.isfinite(pts).all() or model.n_points != len(pts):
-            self.session.status.emit("Fitting needs every point placed with the model's scheme")
-            return
-        fixed = (st.flags & FIXED).astype(bool)
-        try:
-            from core.fitting import AAMFitter
-        except ImportError:
-            AAMFitter = None
-        if AAMFitter is not None:
-            if getattr(self, "_fitter_for", None) is not model:
-                self._fitter, self._fitter_for = AAMFitter(model), model
-            res = self._fitter.fit(self.image, pts, fixed=(fixed, pts.copy()) if fixed.any() else None)
-            new = res.landmarks
-        else:  # regularise through the shape model (Eq. 1, clamped to 3 sd)
-            pose, sp = model.shape.project(pts)
-            new = model.landmarks(pose, model.shape.pca.clamp(sp, 3.0))
-        new = np.where(fixed[:, None], pts, new)
-        self.commit(LandmarkState(new, st.flags, st.provenance, st.scheme), "Fit model")
+        tools.fit_model(self)
 
     # --- import / export ----------------------------------------------------------------
     def _error(self, message: str) -> None:
@@ -454,71 +471,19 @@ class AnnotateView(QtWidgets.QWidget):
         self.session.status.emit(message)
 
     def import_dialog(self) -> None:
-        path, _ = QtWidgets.QFileDialog.getOpenFileName(
-            self, "Import landmarks for this frame", "", "Landmarks (*.pts *.ljson *.json *.csv)")
-        if path:
-            self.import_file(path)
+        files.import_dialog(self)
 
     def import_file(self, path: str) -> bool:
         """Import one landmark file onto the current frame; a bad file changes nothing."""
-        from core.shape import LandmarkFormatError, check_point_count, read_landmarks
-
-        try:
-            pts = read_landmarks(path)
-            check_point_count(pts, self.scheme.n_points, path, self.scheme.name)
-        except LandmarkFormatError as exc:
-            self._error(f"Cannot import: {exc}")
-            return False
-        n = len(pts)
-        self.commit(LandmarkState(pts, np.zeros(n, np.uint8), "manual", self.scheme.name),
-                    f"Import {Path(path).name}")
-        return True
+        return files.import_file(self, path)
 
     def import_folder(self, folder: str) -> int:
         """Import ``*.pts``/``*.ljson`` whose names end in a frame number (1-based)."""
-        imported = 0
-        self.session.undo_stack.beginMacro(f"Import {folder}")
-        try:
-            for f in sorted(Path(folder).iterdir()):
-                m = re.search(r"(\d+)$", f.stem)
-                if f.suffix.lower() not in (".pts", ".ljson") or not m:
-                    continue
-                frame = int(m.group(1)) - 1
-                if not 0 <= frame < self.session.media.n_frames:
-                    continue
-                self.session.set_frame(frame)
-                imported += bool(self.import_file(str(f)))
-        finally:
-            self.session.undo_stack.endMacro()
-        return imported
+        return files.import_folder(self, folder)
 
     def export_dialog(self) -> None:
-        path, _ = QtWidgets.QFileDialog.getSaveFileName(
-            self, "Export this frame (or choose a folder name ending in / for all)", "",
-            "iBUG pts (*.pts);;LJSON (*.ljson)")
-        if path:
-            self.export(path, all_frames=path.endswith("/"))
+        files.export_dialog(self)
 
     def export(self, path: str, all_frames: bool = False) -> int:
         """Write this frame's landmarks to ``path``, or every annotated frame into a folder."""
-        from core.shape import write_landmarks, write_ljson
-
-        m, p = self.session.media, self.session.project
-        frames = p.annotated_frames(m.id) if all_frames else [self.session.frame]
-        out = Path(path)
-        written = 0
-        for f in frames:
-            row = p.get_landmarks(m.id, int(f), kind="user")
-            if row is None:
-                continue
-            target = out / f"{m.name}_f{int(f) + 1:05d}.pts" if all_frames else out
-            if target.suffix.lower() == ".ljson":
-                write_ljson(target, row.points)
-            else:
-                if not np.isfinite(row.points).all():
-                    self._error(f"Frame {int(f) + 1} has unplaced points; .pts cannot hold them")
-                    continue
-                write_landmarks(target, row.points)
-            written += 1
-        self.session.status.emit(f"Exported {written} frame(s) to {out}")
-        return written
+        return files.export(self, path, all_frames)

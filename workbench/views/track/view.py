@@ -78,8 +78,9 @@ class TrackView(AnnotateView):
 
     def _build_suggestions(self, lay) -> None:
         """The frames most worth review (``core.tracking.suggest_frames``) beside the image."""
-        self.suggestions.setToolTip("The frames most worth review, most suspicious first "
-                                    "(score: largest value / threshold); click to go there")
+        self.suggestions.setToolTip("The frames most worth review (numbered from 1, as the "
+                                    "frame counter), most suspicious first (score: largest "
+                                    "value / threshold); click to go there")
         self.suggestions.itemClicked.connect(self._go_to_suggestion)
         self.suggestions.itemActivated.connect(self._go_to_suggestion)
         side = QtWidgets.QWidget()
@@ -110,7 +111,8 @@ class TrackView(AnnotateView):
             self.suggestions.addItem(it)
             return
         for frame, why, score in tracker.suggest_frames(self.arrays, k=SUGGESTIONS, min_gap=3):
-            it = QtWidgets.QListWidgetItem(f"{frame}: {why} ({score:.2f})")
+            # frame numbers as the frame counter shows them: from 1
+            it = QtWidgets.QListWidgetItem(f"{frame + 1}: {why} ({score:.2f})")
             it.setData(QtCore.Qt.ItemDataRole.UserRole, frame)
             self.suggestions.addItem(it)
 
@@ -268,7 +270,7 @@ class TrackView(AnnotateView):
             self.session.status.emit("No fit to accept on this frame: track the media first")
             return
         self.commit(self._editable_state(), "Accept fit")
-        self.session.status.emit(f"Frame {self.session.frame} accepted as a training frame")
+        self.session.status.emit(f"Frame {self.session.frame + 1} accepted as a training frame")
 
     def retrain(self) -> None:
         """Train a new model on every user frame, promoted ones included, then re-track."""
