@@ -55,14 +55,18 @@ def click_action(scheme, editable, hovered: int, predicted: bool = False,
     return f"{where}: place {point_label(scheme, k)}"
 
 
-def frame_state(scheme, state, predicted, n_selected: int) -> str:
+def frame_state(scheme, state, predicted, n_selected: int, kind: str = "predicted") -> str:
     """The shown frame's landmarks in a sentence (``state`` and ``predicted`` are
-    :class:`~workbench.commands.LandmarkState` or None)."""
+    :class:`~workbench.commands.LandmarkState` or None; ``kind`` of ``predicted``:
+    ``predicted`` (the tracker's fit) or ``detected`` (a proposal))."""
     if state is None:
+        if predicted is not None and kind == "detected":
+            return ("Proposal (dlib) in grey: A accepts it as it is, dragging a point corrects "
+                    "it.")
         if predicted is not None:
             return "Predicted points in grey: drag one to correct them, or edit them."
         return ("Not annotated: I places a first shape (face detector, or Shift+I and drag a "
-                "box), C copies the previous annotated frame.")
+                "box), D proposes points with dlib, C copies the previous annotated frame.")
     placed = int(np.isfinite(state.points).all(axis=1).sum())
     n = len(state.points)
     if placed < n:

@@ -19,9 +19,10 @@ from core.shape import get_scheme
 from workbench.commands import LandmarkState, SetLandmarksCommand, state_of
 from workbench.items import FIXED, OCCLUDED, LandmarkOverlay, point_colours
 from workbench.seekbar import SeekBar
-from workbench.views.annotate import files, hints, tools
+from workbench.views.annotate import files, hints, proposals, tools
 from workbench.views.annotate.first_shape import FirstShapeTool
 from workbench.views.annotate.legend import SchemeLegend
+from workbench.views.annotate.proposals import SPREAD_FRAMES, ProposalTool
 
 __all__ = ["AnnotateView"]
 
@@ -35,6 +36,7 @@ class AnnotateView(QtWidgets.QWidget):
         self.scheme = get_scheme("ibug68")
         self.state: LandmarkState | None = None       # the shown frame's user landmarks
         self.predicted = None                         # shown read-only when no user set
+        self.predicted_kind = "predicted"             # or "detected": a proposal
         self.selected = np.zeros(self.scheme.n_points, bool)
         self.image = None
         self.last_error: QtWidgets.QMessageBox | None = None
@@ -44,6 +46,7 @@ class AnnotateView(QtWidgets.QWidget):
         self._shown = -1
         self._over_image = False
         self.first_shape = FirstShapeTool(self)
+        self.proposals = ProposalTool(self)
         self._build()
         self._bind(shortcuts)
         session.mediaChanged.connect(self._on_media)
@@ -51,10 +54,13 @@ class AnnotateView(QtWidgets.QWidget):
         session.landmarksChanged.connect(self._on_landmarks)
         session.projectChanged.connect(self._on_project)
         loader.frameReady.connect(self._on_frame_ready)
-        loader.failed.connect(lambda m, i, msg: self._error(f"Cannot read frame {i + 1}: {msg}"))
+        loader.failed.connect(self._on_load_failed)
         self.first_shape.placed.connect(self._on_first_shape)
         self.first_shape.waiting.connect(self._on_box_wait)
         self.first_shape.message.connect(self.session.status.emit)
+        self.proposals.message.connect(self.session.status.emit)
+        self.proposals.failed.connect(self._error)
+        self.proposals.done.connect(lambda _r: (self._refresh_marks(), self._load_landmarks()))
 
     # --- layout -------------------------------------------------------------------------
     def _build(self) -> None:
@@ -84,6 +90,18 @@ class AnnotateView(QtWidgets.QWidget):
             b.setToolTip(tip)
             b.clicked.connect(slot)
             bar.addWidget(b)
+        self.propose_button = QtWidgets.QToolButton()
+        self.propose_button.setText("Propose")
+        self.propose_button.setToolTip(self.proposals.tooltip)
+        self.propose_button.setPopupMode(QtWidgets.QToolButton.ToolButtonPopupMode.InstantPopup)
+        menu = QtWidgets.QMenu(self.propose_button)
+        menu.addAction("On this frame (D)", self.propose_here)
+        menu.addAction(f"On {SPREAD_FRAMES} frames spread over the talker's recordings "
+                       "(Shift+D)", self.propose_spread)
+        menu.addAction("Accept the proposal as it is (A)", self.accept_shown)
+        self.propose_button.setMenu(menu)
+        self.propose_button.setEnabled(self.proposals.available)
+        bar.insertWidget(bar.count() - 3, self.propose_button)
         lay.addLayout(bar)
         self.canvas = pg.GraphicsLayoutWidget()
         self.canvas.setBackground("k")
@@ -131,6 +149,11 @@ class AnnotateView(QtWidgets.QWidget):
         sc.add(self, v, "Ctrl+A", "Select all points", self.select_all)
         sc.add(self, v, "Esc", "Clear the selection (or stop waiting for a face box)",
                self.clear_selection)
+        sc.add(self, v, "D", "Propose landmarks on this frame (dlib)", self.propose_here)
+        sc.add(self, v, "Shift+D", f"Propose landmarks on {SPREAD_FRAMES} frames spread over "
+               "the talker's recordings (dlib)", self.propose_spread)
+        sc.add(self, v, "A", "Accept the grey proposal or fit of this frame as it is",
+               self.accept_shown)
         sc.add(self, v, "I", "Place a first shape in the face the detector finds (then fit the "
                "model, if any)", self.place_first_shape)
         sc.add(self, v, "Shift+I", "Place a first shape in a box you drag around the face",
@@ -234,7 +257,13 @@ class AnnotateView(QtWidgets.QWidget):
         if row is not None and row.scheme != self.scheme.name:
             self.scheme = get_scheme(row.scheme)
             self.legend.set_scheme(self.scheme)
-        pred = None if row is not None else p.get_landmarks(m.id, self.session.frame, kind="predicted")
+        pred, self.predicted_kind = None, "predicted"
+        if row is None:  # a proposal first (the user asked for it), else the tracker's fit
+            pred = p.get_landmarks(m.id, self.session.frame, kind="detected")
+            if pred is not None:
+                self.predicted_kind = "detected"
+            else:
+                pred = p.get_landmarks(m.id, self.session.frame, kind="predicted")
         self.predicted = state_of(pred)
         n = self.scheme.n_points
         if len(self.selected) != n:
@@ -273,7 +302,8 @@ class AnnotateView(QtWidgets.QWidget):
         action = hints.click_action(self.scheme, None if shown is None else shown.points,
                                     self.overlay.hovered_marker(), self.state is None
                                     and self.predicted is not None, self._over_image)
-        state = hints.frame_state(self.scheme, self.state, self.predicted, int(self.selected.sum()))
+        state = hints.frame_state(self.scheme, self.state, self.predicted, int(self.selected.sum()),
+                                  self.predicted_kind)
         self.hint.setText(f"{action[0].upper()}{action[1:]}.  {state}")
 
     # --- edits --------------------------------------------------------------------------
@@ -286,6 +316,27 @@ class AnnotateView(QtWidgets.QWidget):
             return LandmarkState(self.predicted.points.copy(), self.predicted.flags.copy(),
                                  "corrected", self.predicted.scheme)
         return LandmarkState(np.full((n, 2), np.nan), np.zeros(n, np.uint8), "manual", self.scheme.name)
+
+    def _on_load_failed(self, _media_id: int, index: int, message: str) -> None:
+        """A frame could not be read: said once, by the view on screen (the Annotate and
+        Track views share the loader), in the status bar by the others."""
+        text = f"Cannot read frame {index + 1}: {message}"
+        if self.isVisible():
+            self._error(text)
+        else:
+            self.session.status.emit(text)
+
+    def propose_here(self):
+        """Propose landmarks on the shown frame in the background (D)."""
+        return proposals.propose_here(self)
+
+    def propose_spread(self, n: int = SPREAD_FRAMES):
+        """Propose on ``n`` frames spread over the shown talker's recordings (Shift+D)."""
+        return proposals.propose_spread(self, n)
+
+    def accept_shown(self) -> None:
+        """Make this frame's grey proposal or fit the user's, as it is (A)."""
+        proposals.accept_shown(self)
 
     def commit(self, new: LandmarkState | None, text: str) -> None:
         m = self.session.media

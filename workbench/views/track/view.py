@@ -121,8 +121,6 @@ class TrackView(AnnotateView):
         sc.add(self, self.VIEW, "N", "Next flagged frame", lambda: self.jump_flagged(+1))
         sc.add(self, self.VIEW, "Shift+N", "Previous flagged frame", lambda: self.jump_flagged(-1))
         sc.add(self, self.VIEW, "T", "Track the current media", self.track_media)
-        sc.add(self, self.VIEW, "A", "Accept the fit of this frame as a training frame",
-               self.accept_fit)
 
     # --- track data ---------------------------------------------------------------------
     def _on_media(self, media) -> None:
@@ -260,6 +258,9 @@ class TrackView(AnnotateView):
         if m is None or p is None:
             return 0
         return sum(r.provenance == "corrected" for r in p.iter_landmarks(m.id, kind="user"))
+
+    def accept_shown(self) -> None:  # A: the fit (the Annotate view's A accepts proposals too)
+        self.accept_fit()
 
     def accept_fit(self) -> None:
         """Promote the shown prediction of this frame, unchanged, to a training frame."""
