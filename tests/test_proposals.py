@@ -67,3 +67,19 @@ def test_without_dlib_the_command_says_how_to_install(project_dir, monkeypatch, 
     assert not ok and "dlib" in why and "pip install dlib-bin" in why
     assert cli_main(["propose", str(project_dir)]) == 2
     assert "pip install dlib-bin face-recognition-models" in capsys.readouterr().err
+
+
+@needs_dlib
+def test_proposal_on_a_grid_frame_is_near_hand_placed_points():
+    """dlib's proposal on GRID bbaf3s frame 0 against 68 points placed by hand on 8-13x crops
+    (tests/data/grid_bbaf3s_f0.pts): measured 2.3 px mean, 1.9 px on the lips, 6.3 px at worst
+    (a face ~100 px wide). Bounds with room for dlib versions: 3.5 px mean, 3 px on the lips,
+    10 px at worst; a proposal off by a feature (15-25 px) fails."""
+    from core.media import VideoReader
+    from core.shape import LandmarkProposer, read_pts
+
+    hand = read_pts(Path(__file__).parent / "data" / "grid_bbaf3s_f0.pts")
+    with VideoReader(GRID / "bbaf3s.mpg") as r:
+        p = LandmarkProposer().best(r.frame(0))
+    e = np.linalg.norm(p.points - hand, axis=1)
+    assert e.mean() < 3.5 and e[48:68].mean() < 3.0 and e.max() < 10.0

@@ -164,7 +164,7 @@ class SentencePanel(QtWidgets.QWidget):
         for k, (i, img) in enumerate(frames):
             lab = QtWidgets.QLabel()
             lab.setPixmap(rgb_pixmap(img, THUMB_HEIGHT))
-            lab.setToolTip(f"frame {i}")
+            lab.setToolTip(f"frame {i + 1}")  # counted from 1, as the frame counters
             self.strip.insertWidget(k, lab)
             self.thumbs.append(lab)
             self.thumb_frames.append(int(i))

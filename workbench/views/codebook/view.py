@@ -404,7 +404,7 @@ class CodebookView(QtWidgets.QWidget):
             self._say(f"Cannot read the frames of {sid}: {error}")
         self.sentence_panel.set_thumbnails(
             f"{self._ph(seg.phone)} in {sid}, {seg.start:.2f}-{seg.end:.2f} s: frames "
-            f"{', '.join(str(i) for i, _ in thumbs)} (centre {centre})", thumbs)
+            f"{', '.join(str(i + 1) for i, _ in thumbs)} (centre {centre + 1})", thumbs)
 
     def _media_changed(self, media) -> None:
         cb = self.codebook
