@@ -148,8 +148,9 @@ def test_the_strip_shows_the_chosen_metric_red_above_its_threshold(qtbot, window
         c = img.pixelColor(px, py)
         return c.red() > 200 and c.green() < 90 and c.blue() < 90
 
+    half = max(3, (img.width() - 8) / view.seekbar.n_frames / 2 + 1)  # the bar's own width
     assert any(red(x + dx, 6) for dx in (-1, 0, 1))
-    assert not any(red(px, 16) for px in range(4, img.width() - 4) if abs(px - x) > 3)
+    assert not any(red(px, 16) for px in range(4, img.width() - 4) if abs(px - x) > half)
     view.metric_combo.setCurrentIndex(0)                  # back to the fit error
     np.testing.assert_array_equal(view.seekbar.metric_values[a["frames"].astype(int)], a["error"])
 

@@ -4,7 +4,10 @@ from __future__ import annotations
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
-__all__ = ["SeekBar"]
+__all__ = ["SeekBar", "STRIP_HEIGHT"]
+
+#: height of the metric strip's bars, pixels: tall enough to tell 40% from 90% of a threshold
+STRIP_HEIGHT = 44
 
 
 class SeekBar(QtWidgets.QWidget):
@@ -50,7 +53,7 @@ class SeekBar(QtWidgets.QWidget):
         self.metric_values = None if values is None else np.asarray(values, float)
         ok = threshold is not None and np.isfinite(threshold) and threshold > 0
         self.metric_threshold = float(threshold) if ok else None
-        self.setMinimumHeight(28 if values is None else 48)
+        self.setMinimumHeight(28 if values is None else 28 + STRIP_HEIGHT + 6)
         tip = "Click or drag to seek; ticks mark annotated frames"
         if values is not None and name:
             tip += f"; the strip shows {name}" + (f" (threshold {threshold:.3g}, red above it)"
@@ -71,19 +74,24 @@ class SeekBar(QtWidgets.QWidget):
         h = self.height()
         top = 0
         if self.metric_values is not None and len(self.metric_values):
-            top = 20
+            top = STRIP_HEIGHT + 6
+            base = STRIP_HEIGHT + 2                       # the strip's zero line
             m = self.metric_values
             finite = np.isfinite(m)
             thr = self.metric_threshold
+            p.fillRect(QtCore.QRectF(4, 1, self.width() - 8, STRIP_HEIGHT + 2),
+                       QtGui.QColor(35, 35, 35))
             if finite.any():
                 hi = max(np.nanmax(m), 1e-9 if thr is None else 1.25 * thr)
                 xs = self._x(np.arange(len(m)))
-                normal, over = QtGui.QPen(QtGui.QColor(255, 150, 60)), QtGui.QPen(QtGui.QColor(255, 40, 40))
+                bw = max(1.0, (self.width() - 8) / self.n_frames - 0.4)
+                normal, over = QtGui.QColor(255, 150, 60), QtGui.QColor(255, 40, 40)
                 for x, v in zip(xs[finite], m[finite]):
-                    p.setPen(over if thr is not None and v > thr else normal)
-                    p.drawLine(QtCore.QPointF(x, 18), QtCore.QPointF(x, 18 - 16 * min(v / hi, 1.0)))
+                    hgt = STRIP_HEIGHT * min(v / hi, 1.0)
+                    p.fillRect(QtCore.QRectF(x - bw / 2, base - hgt, bw, max(hgt, 1.0)),
+                               over if thr is not None and v > thr else normal)
                 if thr is not None:
-                    y = 18 - 16 * thr / hi
+                    y = base - STRIP_HEIGHT * thr / hi
                     p.setPen(QtGui.QPen(QtGui.QColor(230, 230, 230), 1, QtCore.Qt.PenStyle.DashLine))
                     p.drawLine(QtCore.QPointF(4, y), QtCore.QPointF(self.width() - 4, y))
         p.fillRect(QtCore.QRectF(4, top + 6, self.width() - 8, h - top - 12), QtGui.QColor(60, 60, 60))

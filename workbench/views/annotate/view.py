@@ -83,8 +83,6 @@ class AnnotateView(QtWidgets.QWidget):
                 ("Fit model", self.fit_model, "Fit the current model, keeping fixed points (F)"),
                 ("Occluded", self.toggle_occluded, "Mark selected points occluded (O)"),
                 ("Delete", self.delete_selected, "Remove selected points (Del)"),
-                ("Import...", self.import_dialog, "Import .pts / LJSON for this frame or all"),
-                ("Export...", self.export_dialog, "Export .pts / LJSON for this frame or all"),
                 ("Fit view", self.fit_view, "Zoom to the whole frame (Z)")):
             b = QtWidgets.QPushButton(text)
             b.setToolTip(tip)
@@ -101,7 +99,16 @@ class AnnotateView(QtWidgets.QWidget):
         menu.addAction("Accept the proposal as it is (A)", self.accept_shown)
         self.propose_button.setMenu(menu)
         self.propose_button.setEnabled(self.proposals.available)
-        bar.insertWidget(bar.count() - 3, self.propose_button)
+        bar.insertWidget(bar.count() - 1, self.propose_button)
+        self.files_button = QtWidgets.QToolButton()
+        self.files_button.setText("Files")
+        self.files_button.setToolTip("Import or export .pts / LJSON landmark files")
+        self.files_button.setPopupMode(QtWidgets.QToolButton.ToolButtonPopupMode.InstantPopup)
+        files_menu = QtWidgets.QMenu(self.files_button)
+        files_menu.addAction("Import landmarks for this frame...", self.import_dialog)
+        files_menu.addAction("Export this frame (or all, to a folder)...", self.export_dialog)
+        self.files_button.setMenu(files_menu)
+        bar.insertWidget(bar.count() - 1, self.files_button)
         lay.addLayout(bar)
         self.canvas = pg.GraphicsLayoutWidget()
         self.canvas.setBackground("k")
