@@ -33,7 +33,7 @@ def carphone_dir(tmp_path):
     return d
 
 
-def _open(qtbot, open_window, d, frame=0, view_name="Annotate", size=(1000, 760)):
+def _open(qtbot, open_window, d, frame=0, view_name="Annotate", size=(1200, 760)):
     win = open_window(d, size)
     win.tabs.setCurrentWidget(win.views[view_name])
     view = win.views[view_name]
