@@ -59,6 +59,12 @@ def test_proposals_are_detected_then_accepted_and_train(project_dir, capsys):
         assert names == [f"{m.name}:{r.frame}"] and np.array_equal(shapes[0], r.points)
     assert cli_main(["propose", str(project_dir), "--frames", "4", "--accept", "-q"]) == 0
     assert "1 user annotations kept" in capsys.readouterr().out     # the accepted one stays
+    assert cli_main(["propose", str(project_dir), "--media", "bbaf3s", "--frame", "1",
+                     "--frame", "75", "-q"]) == 0
+    with Project.open(project_dir) as p:
+        assert {0, 74} <= set(p.annotated_frames("bbaf3s", "detected").tolist())
+    assert cli_main(["propose", str(project_dir), "--media", "bbaf3s", "--frame", "76"]) == 2
+    assert "no frame 76 (it has frames 1 to 75)" in capsys.readouterr().err
 
 
 def test_without_dlib_the_command_says_how_to_install(project_dir, monkeypatch, capsys):

@@ -126,6 +126,9 @@ def add_propose(sub) -> None:
     pr.add_argument("--talker", help="only the media of this talker")
     pr.add_argument("--frames", type=int, default=20,
                     help="how many frames, spread over the recordings (default 20)")
+    pr.add_argument("--frame", type=int, action="append", metavar="N",
+                    help="propose on this frame (1-based, as the GUI counts; repeatable) of "
+                         "each --media instead")
     pr.add_argument("--accept", action="store_true",
                     help="store them as the user's (provenance 'accepted'), so training uses "
                          "them; frames the user annotated are left alone")
@@ -150,8 +153,15 @@ def cmd_propose(args) -> int:
         if not media:
             raise CommandError(f"{args.project}: no media to propose on"
                                + (f" for talker {args.talker!r}" if args.talker else ""))
-        report = propose_frames(project, spanning_frames(media, args.frames),
-                                accept=args.accept, progress=progress_bar(args))
+        if args.frame:
+            frames = [(m, f - 1) for m in media for f in args.frame]
+            bad = [(m.name, f + 1) for m, f in frames if not 0 <= f < m.n_frames]
+            if bad:
+                raise CommandError(f"{bad[0][0]}: no frame {bad[0][1]} (it has frames 1 to "
+                                   f"{project.get_media(bad[0][0]).n_frames})")
+        else:
+            frames = spanning_frames(media, args.frames)
+        report = propose_frames(project, frames, accept=args.accept, progress=progress_bar(args))
     d = report.to_dict()
     if args.json:
         print(json.dumps(d, indent=1))
