@@ -19,7 +19,7 @@ from core.shape import get_scheme
 from workbench.commands import LandmarkState, SetLandmarksCommand, state_of
 from workbench.items import FIXED, OCCLUDED, LandmarkOverlay, point_colours
 from workbench.seekbar import SeekBar
-from workbench.views.annotate import files, hints, proposals, tools
+from workbench.views.annotate import files, hints, proposals, toolbar, tools
 from workbench.views.annotate.first_shape import FirstShapeTool
 from workbench.views.annotate.legend import SchemeLegend
 from workbench.views.annotate.proposals import SPREAD_FRAMES, ProposalTool
@@ -65,51 +65,7 @@ class AnnotateView(QtWidgets.QWidget):
     # --- layout -------------------------------------------------------------------------
     def _build(self) -> None:
         lay = QtWidgets.QVBoxLayout(self)
-        bar = QtWidgets.QHBoxLayout()
-        self.media_box = QtWidgets.QComboBox()
-        self.media_box.setMinimumWidth(140)
-        self.media_box.activated.connect(self._pick_media)
-        bar.addWidget(QtWidgets.QLabel("Media"))
-        bar.addWidget(self.media_box)
-        self.frame_label = QtWidgets.QLabel("no media")
-        bar.addWidget(self.frame_label)
-        bar.addStretch(1)
-        for text, slot, tip in (
-                ("Place first shape", self.place_first_shape,
-                 "Place the scheme's template in the face the detector finds (I), or in a box "
-                 "you drag (Shift+I); with a model, fit it from there"),
-                ("Copy previous", self.copy_previous, "Copy the previous annotated frame (C)"),
-                ("Propagate", self.propagate, "Optical flow to the next frame (P)"),
-                ("Fit model", self.fit_model, "Fit the current model, keeping fixed points (F)"),
-                ("Occluded", self.toggle_occluded, "Mark selected points occluded (O)"),
-                ("Delete", self.delete_selected, "Remove selected points (Del)"),
-                ("Fit view", self.fit_view, "Zoom to the whole frame (Z)")):
-            b = QtWidgets.QPushButton(text)
-            b.setToolTip(tip)
-            b.clicked.connect(slot)
-            bar.addWidget(b)
-        self.propose_button = QtWidgets.QToolButton()
-        self.propose_button.setText("Propose")
-        self.propose_button.setToolTip(self.proposals.tooltip)
-        self.propose_button.setPopupMode(QtWidgets.QToolButton.ToolButtonPopupMode.InstantPopup)
-        menu = QtWidgets.QMenu(self.propose_button)
-        menu.addAction("On this frame (D)", self.propose_here)
-        menu.addAction(f"On {SPREAD_FRAMES} frames spread over the talker's recordings "
-                       "(Shift+D)", self.propose_spread)
-        menu.addAction("Accept the proposal as it is (A)", self.accept_shown)
-        self.propose_button.setMenu(menu)
-        self.propose_button.setEnabled(self.proposals.available)
-        bar.insertWidget(bar.count() - 1, self.propose_button)
-        self.files_button = QtWidgets.QToolButton()
-        self.files_button.setText("Files")
-        self.files_button.setToolTip("Import or export .pts / LJSON landmark files")
-        self.files_button.setPopupMode(QtWidgets.QToolButton.ToolButtonPopupMode.InstantPopup)
-        files_menu = QtWidgets.QMenu(self.files_button)
-        files_menu.addAction("Import landmarks for this frame...", self.import_dialog)
-        files_menu.addAction("Export this frame (or all, to a folder)...", self.export_dialog)
-        self.files_button.setMenu(files_menu)
-        bar.insertWidget(bar.count() - 1, self.files_button)
-        lay.addLayout(bar)
+        lay.addLayout(toolbar.build(self))
         self.canvas = pg.GraphicsLayoutWidget()
         self.canvas.setBackground("k")
         self.vb = self.canvas.addViewBox(lockAspect=True, invertY=True)
