@@ -7,8 +7,11 @@
 * ``grid_random_read``: ms per :meth:`core.media.VideoReader.frame` in a shuffled order over 40
   clips, against a sequential decode of the same clips (baseline, same run), with the number of
   frames that differ from it (must be 0).
-* ``proposal_ms``: ms per frame of dlib's detector + 68-point predictor on 40 GRID frames (if
-  the ``proposals`` extra is installed).
+* ``proposal_ms``: ms per frame of dlib's detector + 68-point predictor on the 40 hand-corrected
+  reference frames (``sample_data/grid-s1-reference``), and its point error against them (if the
+  ``proposals`` extra is installed). The reference started from dlib's proposals, corrected
+  point by point, so points dlib placed within the annotator's ~1 px were left: the error is a
+  lower bound of dlib's.
 
 Run: ``python -m bench.bench_import``. Without ``../shared/grid-s1`` the shipped 30 clips in
 ``sample_data/grid-s1`` are used (and the figure says so).
@@ -74,24 +77,35 @@ def bench_reads() -> None:
            ratio_vs_sequential=round(float(np.median(rand_t) / np.median(seq_t)), 2))
 
 
+REFERENCE = ROOT / "sample_data" / "grid-s1-reference"
+SHIPPED = ROOT / "sample_data" / "grid-s1"
+
+
 def bench_proposals() -> None:
+    """dlib's proposals on the 40 hand-corrected reference frames: ms per frame and the point
+    error against the corrected points (px; lips = 48-67)."""
     ok, why = proposals_available()
     if not ok:
-        print(f"# proposal_ms skipped: {why}")
+        print(f"# proposal figures skipped: {why}")
         return
-    from core.shape import LandmarkProposer
+    from core.shape import LandmarkProposer, read_pts
 
     proposer = LandmarkProposer()
-    clips = sorted(GRID.glob("*.mpg"))[:20]
-    ms, missed = [], 0
-    for c in clips:
-        with VideoReader(c) as r:
-            for i in (20, 50):
-                p = proposer.best(r.frame(i))
-                missed += p is None
-                if p is not None:
-                    ms.append(p.ms / 1e3)
-    report("proposal_ms", ms, frames=len(ms) + missed, no_face=missed, size="360x288")
+    ms, err, missed = [], [], 0
+    for f in sorted(REFERENCE.glob("*_f*.pts")):
+        clip, frame = f.stem.rsplit("_f", 1)
+        with VideoReader(SHIPPED / f"{clip}.mpg") as r:
+            p = proposer.best(r.frame(int(frame)))
+        if p is None:
+            missed += 1
+            continue
+        ms.append(p.ms / 1e3)
+        err.append(np.linalg.norm(p.points - read_pts(f), axis=1))
+    e = np.array(err)
+    report("proposal_ms", ms, frames=len(ms) + missed, no_face=missed, size="360x288",
+           data="grid-s1-reference (40 hand-corrected frames, 20 clips)",
+           mean_error_px=round(float(e.mean()), 3), lip_error_px=round(float(e[:, 48:68].mean()), 3),
+           p95_error_px=round(float(np.percentile(e, 95)), 3), max_error_px=round(float(e.max()), 3))
 
 
 def main() -> None:

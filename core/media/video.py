@@ -519,9 +519,9 @@ class VideoReader:
                     continue  # a frame whose timestamp is not in the table (should not happen)
             self._next = idx + 1
             if idx == i:
-                rgb = fr.to_ndarray(format="rgb24")
-                return np.ascontiguousarray(np.rot90(rgb, self._quarter_turns)) \
-                    if self._quarter_turns else rgb
+                rgb = fr.to_ndarray(format="rgb24")  # a strided view when rows are padded
+                return np.ascontiguousarray(np.rot90(rgb, self._quarter_turns)
+                                            if self._quarter_turns else rgb)
             if idx > i:
                 return None
         self._decoder, self._next = None, -1
