@@ -18,5 +18,6 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "recordings": ["Recording", "RecordingResult", "ImportReport", "find_recordings",
                    "import_recordings", "VIDEO_SUFFIXES", "SPEECH_SUFFIXES"],
     "proposals": ["spanning_frames", "propose_frames", "ProposalReport", "accept_proposal"],
+    "splits": ["assign_split", "SplitSummary", "SPLITS", "DEFAULT_HELD_OUT"],
     "check": ["CheckReport", "check_project", "PRUNE_MIN_AGE_S"],
 })

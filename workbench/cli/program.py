@@ -13,7 +13,7 @@ __all__ = ["build_parser", "run", "main"]
 #: Each adds one subcommand; the order is the one ``workbench --help`` lists.
 COMMANDS = (models.add_train, models.add_model, models.add_scheme, project.add_sample,
             recordings.add_import, recordings.add_media, recordings.add_propose,
-            synthesis.add_codebook, tracking.add_track, synthesis.add_synth, synthesis.add_eval,
+            recordings.add_split, synthesis.add_codebook, tracking.add_track, synthesis.add_synth, synthesis.add_eval,
             project.add_check, gui.add_gui, gui.add_audio)
 
 

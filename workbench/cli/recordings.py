@@ -103,6 +103,7 @@ def cmd_media(args) -> int:
             return 0
         rows = [{"name": m.name, "kind": m.kind, "frames": m.n_frames, "fps": m.fps,
                  "size": [m.width, m.height], "talker": m.attributes.get("source", ""),
+                 "split": m.attributes.get("split", ""),
                  "alignment": project.alignment_source(m.id) or "", "path": m.path}
                 for m in project.media()]
     if args.json:
@@ -111,6 +112,7 @@ def cmd_media(args) -> int:
         for r in rows:
             print(f"{r['name']:<16} {r['kind']:<6} {r['frames']:6d} frames  "
                   f"{r['size'][0]}x{r['size'][1]}  talker {r['talker'] or '-':<10} "
+                  f"{r['split'] or '-':<5} "
                   f"alignment {r['alignment'] or '-'}")
     return 0
 
@@ -171,4 +173,38 @@ def cmd_propose(args) -> int:
           f"no face on {len(report.no_face)}; {len(report.kept_user)} user annotations kept")
     for name, f in report.no_face:
         print(f"  no face: {name} frame {f + 1}")
+    return 0
+
+
+def add_split(sub) -> None:
+    """``workbench split``."""
+    sp = sub.add_parser("split", help="hold out a share of a talker's sentences for evaluation "
+                        "(stored; never used for training or the codebook)")
+    sp.add_argument("project", help="a project folder")
+    sp.add_argument("--talker", required=True, help="whose recordings")
+    sp.add_argument("--held-out", type=float, default=0.10, metavar="SHARE",
+                    help="share of the sentences held out (default 0.10)")
+    sp.add_argument("--seed", type=int, default=0, help="seed of the draw (default 0)")
+    sp.add_argument("--reset", action="store_true",
+                    help="draw again for recordings that already have a split")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=cmd_split)
+
+
+def cmd_split(args) -> int:
+    from core.store import Project, assign_split
+
+    if not Project.is_project(args.project):
+        raise CommandError(f"{args.project}: not a project folder (no project.sqlite)")
+    with Project.open(args.project) as project:
+        try:
+            s = assign_split(project, args.talker, args.held_out, seed=args.seed,
+                             reset=args.reset)
+        except ValueError as exc:
+            raise CommandError(str(exc)) from None
+    if args.json:
+        print(json.dumps(s.to_dict(), indent=1))
+    else:
+        print(f"talker {s.talker}: {len(s.train)} train, {len(s.test)} held out "
+              f"({s.newly_assigned} newly assigned): {' '.join(s.test)}")
     return 0
