@@ -423,6 +423,24 @@ def build_codebook(project_dir, *, n_samples: int = 5, shape_weight: float = 0.5
                                           sub.sub(k / len(entries), (k + 1) / len(entries)))
         trajs[e["id"]], poses[e["id"]] = Trajectory(t, params), pz
         als[e["id"]] = read_textgrid(project / e["textgrid"])
+    notes = [f"model trained from annotated/ and saved to {model_path.name}"] if trained else []
+    settings = {"fps": fps, "model_file": model_path.name, "model_sha256": _sha256(model_path),
+                "landmarks_source": getattr(landmarks_source, "__name__", repr(landmarks_source))}
+    return assemble_codebook(ids, splits, trajs, poses, als, model, rep, n_samples=n_samples,
+                             shape_weight=shape_weight, gamma=gamma, v_statistic=v_statistic,
+                             settings=settings, project=str(project.resolve()), notes=notes,
+                             t_start=t_start)
+
+
+def assemble_codebook(ids, splits, trajs, poses, als, model, rep: Reporter, *, n_samples: int,
+                      shape_weight: float, gamma: float | None, v_statistic: str,
+                      settings: dict, project: str, notes: list[str],
+                      t_start: float) -> Codebook:
+    """The codebook of sentences already projected onto ``model`` (Section 3.1): observations
+    of the training sentences, the phonemes' mean sub-trajectories, Eq. 3 distances and Eq. 4
+    similarities. ``trajs``/``poses``/``als``: per sentence id its :class:`Trajectory`, poses
+    (n, 4) and :class:`~core.speech.Alignment`; ``settings`` adds to the stored settings
+    (fps, model file, landmarks source)."""
     rep.step(0.95, "phoneme similarity (Eq. 3-4)")
     scale = np.concatenate([model.shape.pca.sd, model.appearance.pca.sd]).clip(min=1e-12)
     obs = _observations(ids, splits, als, trajs, scale, n_samples)
@@ -439,20 +457,18 @@ def build_codebook(project_dir, *, n_samples: int = 5, shape_weight: float = 0.5
     v, few = context_weights(areas, v_statistic)
     D = eq3_distances(means, v, w)
     g = default_gamma(D) if gamma is None else float(gamma)
-    notes = []
+    extra, notes = list(notes), []
     if missing:
         notes.append("no observation in the training sentences, excluded from S: "
                      + " ".join(missing))
     if few:
         notes.append(f"fewer than {MIN_OBSERVATIONS_FOR_V} observations, v from the median of "
                      "the others: " + " ".join(phonemes[i] for i in few))
-    if trained:
-        notes.append(f"model trained from annotated/ and saved to {model_path.name}")
+    notes += extra
     settings = {"n_samples": n_samples, "shape_weight": shape_weight, "gamma": gamma,
                 "v_statistic": v_statistic, "normalised": True, "context_width": CONTEXT_WIDTH,
-                "fps": fps, "model_file": model_path.name, "model_sha256": _sha256(model_path),
-                "landmarks_source": getattr(landmarks_source, "__name__", repr(landmarks_source))}
-    provenance = {"project": str(project.resolve()), "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
+                **settings}
+    provenance = {"project": project, "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
                   "model_summary": model.summary(), "format_version": FORMAT_VERSION,
                   "build_seconds": round(time.perf_counter() - t_start, 2)}
     rep.step(1.0, "done")

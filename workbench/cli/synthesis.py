@@ -16,7 +16,13 @@ def add_codebook(sub) -> None:
     """``workbench codebook``."""
     cb = sub.add_parser("codebook", help="build the synthesis codebook of a sample project "
                         "(PROJECT/codebook.npz) and print the phoneme similarities (Table 1)")
-    cb.add_argument("project", help="sample project folder (with project.json)")
+    cb.add_argument("project", help="sample project folder (with project.json), or a project "
+                    "of imported recordings with --talker")
+    cb.add_argument("--talker", help="build it from this talker's recordings in the project "
+                    "store: their tracked landmarks, stored alignments and split")
+    cb.add_argument("--model", help="with --talker: model name or id (default the latest)")
+    cb.add_argument("--landmarks", choices=("tracked", "user"), default="tracked",
+                    help="with --talker: the tracker's landmarks (default) or the user's")
     cb.add_argument("--samples", type=int, default=5,
                     help="samples per phone sub-trajectory, N in Eq. 3 (default 5)")
     cb.add_argument("--shape-weight", type=float, default=0.5,
@@ -53,10 +59,21 @@ def cmd_codebook(args) -> int:
 
     project = Path(args.project)
     out = project / "codebook.npz"
+    common = dict(n_samples=args.samples, shape_weight=args.shape_weight, gamma=args.gamma,
+                  v_statistic=args.v_statistic, progress=progress_bar(args))
     try:
-        cb = build_codebook(project, n_samples=args.samples, shape_weight=args.shape_weight,
-                            gamma=args.gamma, v_statistic=args.v_statistic,
-                            progress=progress_bar(args))
+        if args.talker:
+            from core.store import Project
+            from core.synthesis import build_talker_codebook
+
+            if not Project.is_project(project):
+                raise CommandError(f"{project}: not a project folder (no project.sqlite); "
+                                   "workbench import makes one")
+            with Project.open(project) as store:
+                cb = build_talker_codebook(store, args.talker, model=args.model,
+                                           landmarks=args.landmarks, **common)
+        else:
+            cb = build_codebook(project, **common)
         cb.save(out)
     except (CodebookError, AlignmentFormatError, UnknownPhoneError, VideoError) as exc:
         raise CommandError(str(exc)) from None
