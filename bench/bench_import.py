@@ -34,7 +34,9 @@ from core.store import Project, find_recordings, import_recordings
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "grid-s1"
-GRID = SHARED if SHARED.is_dir() else ROOT / "sample_data" / "grid-s1"
+SHIPPED = ROOT / "sample_data" / "grid-s1"
+GRID = SHARED if SHARED.is_dir() else SHIPPED
+REFERENCE = ROOT / "sample_data" / "grid-s1-reference"
 
 
 def bench_import() -> None:
@@ -75,10 +77,6 @@ def bench_reads() -> None:
     report("grid_random_read", rand_t, clips=len(clips), reads=len(rand_t), mismatches=bad,
            baseline_sequential_ms=round(float(np.median(seq_t)) * 1e3, 3),
            ratio_vs_sequential=round(float(np.median(rand_t) / np.median(seq_t)), 2))
-
-
-REFERENCE = ROOT / "sample_data" / "grid-s1-reference"
-SHIPPED = ROOT / "sample_data" / "grid-s1"
 
 
 def bench_proposals() -> None:

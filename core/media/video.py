@@ -37,6 +37,8 @@ __all__ = ["VideoError", "VideoInfo", "probe", "write_video", "read_audio", "wri
 
 _COUNTED = frozenset({"mpeg", "mpegts", "mpegvideo", "mpeg1video", "m2v"})
 _MP4_FAMILY = ("mov", "mp4")
+#: containers that carry a display matrix (phone rotation); others are not decoded to look
+_ROTATABLE = frozenset({"mov", "mp4", "matroska"})
 _AAC_RATES = (96000, 88200, 64000, 48000, 44100, 32000, 24000, 22050, 16000, 12000, 11025, 8000,
               7350)
 
@@ -145,7 +147,8 @@ def _info(container, path, n_frames: Optional[int] = None) -> VideoInfo:
             n_frames = len(_count_packets(container, vs))
     fps = float(rate) if rate else 0.0
     duration = n_frames / fps if fps else (_stream_seconds(vs) or 0.0)
-    rotation = _rotation(container, vs) if n_frames else 0
+    fmt = container.format.name.split(",")[0]
+    rotation = _rotation(container, vs) if n_frames and fmt in _ROTATABLE else 0
     width, height = int(vs.codec_context.width), int(vs.codec_context.height)
     if rotation in (90, 270):
         width, height = height, width

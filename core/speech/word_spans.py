@@ -30,7 +30,7 @@ __all__ = ["align_within_words", "WordSpanResult", "JOIN_S"]
 
 #: Words closer than this (seconds) belong to one run.
 JOIN_S = 0.02
-_TOKEN = "tfw_{}_{}"  # decoder entries of this module: one per distinct pronunciation
+_TOKEN = "tfw_{}"  # decoder entries of this module: one per distinct pronunciation
 
 
 @dataclass(frozen=True)
@@ -44,13 +44,14 @@ class WordSpanResult:
     fallback_words: tuple[str, ...]
 
 
-def _runs(words: Sequence[Word]) -> list[list[Word]]:
-    runs: list[list[Word]] = []
-    for w in words:
-        if runs and w.start - runs[-1][-1].end <= JOIN_S:
-            runs[-1].append(w)
+def _runs(words: Sequence[Word]) -> list[list[int]]:
+    """Indices of ``words`` in runs of touching words (gaps of at most :data:`JOIN_S`)."""
+    runs: list[list[int]] = []
+    for k, w in enumerate(words):
+        if runs and w.start - words[runs[-1][-1]].end <= JOIN_S:
+            runs[-1].append(k)
         else:
-            runs.append([w])
+            runs.append([k])
     return runs
 
 
@@ -58,7 +59,7 @@ def _token(dec, phones: tuple[str, ...], known: dict) -> str:
     """A decoder word for this pronunciation (added to the dictionary once)."""
     key = " ".join(phones)
     if key not in known:
-        name = _TOKEN.format(len(known), abs(hash(key)) % 10**6)
+        name = _TOKEN.format(len(known))
         dec.add_word(name, key, True)
         known[key] = name
     return known[key]
@@ -132,12 +133,11 @@ def align_within_words(audio: np.ndarray, rate: int, words: Sequence[Word], end:
     x = np.asarray(audio, dtype=np.float64)
     words = [Word(w.start, min(w.end, end), w.word) for w in words if w.start < end]
     prons = [pronounce_word(w.word, letters=letters) for w in words]
-    by_word = dict(zip(map(id, words), prons))
     phones: list[Segment] = []
     n_runs = n_fallback = 0
     fallback_words: list[str] = []
-    for run in _runs(words):
-        p = [by_word[id(w)] for w in run]
+    for idx in _runs(words):
+        run, p = [words[k] for k in idx], [prons[k] for k in idx]
         n_runs += 1
         try:
             segs = _aligned_run(x, rate, run, p)

@@ -101,18 +101,24 @@ class ImportReport:
                 "workers": self.workers, "results": [asdict(r) for r in self.results]}
 
 
-def _speech_for(video: Path, dirs: Sequence[Path]) -> tuple[Path | None, str]:
-    found: dict[str, Path] = {}
+def _speech_files(dirs: Sequence[Path]) -> dict[str, dict[str, Path]]:
+    """Speech files of the folders, by stem then suffix (first folder wins): one listing per
+    folder, however many recordings."""
+    found: dict[str, dict[str, Path]] = {}
     for d in dirs:
-        if not d.is_dir():
-            continue
-        for f in d.iterdir():
-            if f.stem == video.stem and f.suffix.lower() in _KIND and f.is_file() \
-                    and f.resolve() != video:
-                found.setdefault(f.suffix.lower(), f)
+        if d.is_dir():
+            for f in d.iterdir():
+                if f.suffix.lower() in _KIND and f.is_file():
+                    found.setdefault(f.stem, {}).setdefault(f.suffix.lower(), f)
+    return found
+
+
+def _speech_for(video: Path, found: dict[str, dict[str, Path]]) -> tuple[Path | None, str]:
+    """The preferred speech file of ``video`` (never the video itself) and its kind."""
+    mine = {k: f for k, f in found.get(video.stem, {}).items() if f.resolve() != video}
     for suffix in SPEECH_SUFFIXES:
-        if suffix in found:
-            return found[suffix], _KIND[suffix]
+        if suffix in mine:
+            return mine[suffix], _KIND[suffix]
     return None, "none"
 
 
@@ -138,13 +144,15 @@ def find_recordings(paths: Iterable[str | os.PathLike],
     extra = [Path(transcripts)] if transcripts is not None else []
     if extra and not extra[0].is_dir():
         raise StoreError(f"{extra[0]}: the transcripts folder does not exist")
-    out, seen = [], set()
+    out, seen, listed = [], set(), {}
     for v in videos:
         v = v.resolve()
         if v in seen:
             continue
         seen.add(v)
-        speech, kind = _speech_for(v, [v.parent, *extra])
+        if v.parent not in listed:  # beside the video first, then the transcripts folder
+            listed[v.parent] = _speech_files([v.parent, *extra])
+        speech, kind = _speech_for(v, listed[v.parent])
         out.append(Recording(v, v.stem, speech, kind))
     return out
 

@@ -13,6 +13,8 @@ import math
 import random
 from dataclasses import dataclass
 
+from core.shape.dataset import media_source
+
 __all__ = ["assign_split", "SplitSummary", "SPLITS", "DEFAULT_HELD_OUT"]
 
 SPLITS = ("train", "test")
@@ -54,8 +56,8 @@ def assign_split(project, talker: str, held_out: float = DEFAULT_HELD_OUT, *, se
     """
     if not 0.0 <= held_out < 1.0:
         raise ValueError(f"the held-out share must be in [0, 1), got {held_out}")
-    media = sorted((m for m in project.media()
-                    if str(m.attributes.get("source", m.name)) == talker), key=lambda m: m.name)
+    media = sorted((m for m in project.media() if media_source(m) == talker),
+                   key=lambda m: m.name)
     if not media:
         raise ValueError(f"{project.directory}: no media of talker {talker!r}")
     have = {m.name: m.attributes.get("split") for m in media}

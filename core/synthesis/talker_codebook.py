@@ -22,6 +22,7 @@ import time
 import numpy as np
 
 from core.media.progress import CancelFn, ProgressFn, Reporter
+from core.shape.dataset import media_source
 from core.synthesis.codebook import Codebook, CodebookError, _sha256, assemble_codebook
 from core.synthesis.trajectory import Trajectory
 
@@ -64,7 +65,7 @@ def build_talker_codebook(project, talker: str, *, model=None, landmarks: str = 
                             f"not {landmarks!r}")
     row = _model_row(project, model)
     fm = project.load_model(row)
-    media = [m for m in project.media() if str(m.attributes.get("source", m.name)) == talker]
+    media = [m for m in project.media() if media_source(m) == talker]
     if not media:
         raise CodebookError(f"{project.directory}: no media of talker {talker!r}")
     kind, source = ("predicted", f"track:model={row.id}") if landmarks == "tracked" \

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from workbench.cli.common import CommandError, progress_bar
+from workbench.cli.common import CommandError, open_store, progress_bar
 
 
 def add_sample(sub) -> None:
@@ -79,11 +79,9 @@ def add_check(sub) -> None:
 
 
 def cmd_check(args) -> int:
-    from core.store import Project, check_project
+    from core.store import check_project
 
-    if not Project.is_project(args.project):
-        raise CommandError(f"{args.project}: not a project folder (no project.sqlite)")
-    with Project.open(args.project) as project:
+    with open_store(args.project) as project:
         report = check_project(project, verify=not args.quick, prune=args.prune,
                                min_age_s=args.min_age,
                                progress=progress_bar(args))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from workbench.cli.common import CommandError, progress_bar
+from workbench.cli.common import CommandError, open_store, progress_bar
 
 
 def add_import(sub) -> None:
@@ -79,11 +79,7 @@ def add_media(sub) -> None:
 def cmd_media(args) -> int:
     import sys
 
-    from core.store import Project
-
-    if not Project.is_project(args.project):
-        raise CommandError(f"{args.project}: not a project folder (no project.sqlite)")
-    with Project.open(args.project) as project:
+    with open_store(args.project) as project:
         if args.rename:
             m = project.rename_media(*args.rename)
             print(f"renamed {args.rename[0]!r} to {m.name!r}")
@@ -140,18 +136,16 @@ def add_propose(sub) -> None:
 
 
 def cmd_propose(args) -> int:
-    from core.shape import proposals_available
-    from core.store import Project, propose_frames, spanning_frames
+    from core.shape import media_source, proposals_available
+    from core.store import propose_frames, spanning_frames
 
     ok, why = proposals_available()
     if not ok:
         raise CommandError(why)
-    if not Project.is_project(args.project):
-        raise CommandError(f"{args.project}: not a project folder (no project.sqlite)")
-    with Project.open(args.project) as project:
+    with open_store(args.project) as project:
         media = [project.get_media(n) for n in args.media] if args.media else project.media()
         if args.talker:
-            media = [m for m in media if m.attributes.get("source", m.name) == args.talker]
+            media = [m for m in media if media_source(m) == args.talker]
         if not media:
             raise CommandError(f"{args.project}: no media to propose on"
                                + (f" for talker {args.talker!r}" if args.talker else ""))
@@ -192,11 +186,9 @@ def add_split(sub) -> None:
 
 
 def cmd_split(args) -> int:
-    from core.store import Project, assign_split
+    from core.store import assign_split
 
-    if not Project.is_project(args.project):
-        raise CommandError(f"{args.project}: not a project folder (no project.sqlite)")
-    with Project.open(args.project) as project:
+    with open_store(args.project) as project:
         try:
             s = assign_split(project, args.talker, args.held_out, seed=args.seed,
                              reset=args.reset)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench.cli.common import CommandError, progress_bar
+from workbench.cli.common import CommandError, open_store, progress_bar
 
 
 def add_codebook(sub) -> None:
@@ -63,13 +63,9 @@ def cmd_codebook(args) -> int:
                   v_statistic=args.v_statistic, progress=progress_bar(args))
     try:
         if args.talker:
-            from core.store import Project
             from core.synthesis import build_talker_codebook
 
-            if not Project.is_project(project):
-                raise CommandError(f"{project}: not a project folder (no project.sqlite); "
-                                   "workbench import makes one")
-            with Project.open(project) as store:
+            with open_store(project, "; workbench import makes one") as store:
                 cb = build_talker_codebook(store, args.talker, model=args.model,
                                            landmarks=args.landmarks, **common)
         else:

@@ -109,14 +109,16 @@ def propose_spread(view, n: int = SPREAD_FRAMES):
     return view.proposals.propose(p, spanning_frames(media, n))
 
 
-def accept_shown(view) -> None:
+def accept_shown(view, nothing: str = "Nothing to accept on this frame: propose (D) first"
+                 ) -> None:
     """Make the grey shape of this frame (a proposal, or the tracker's fit) the user's, as
-    it is: provenance ``accepted`` for a proposal, ``corrected`` for a fit."""
+    it is: provenance ``accepted`` for a proposal, ``corrected`` for a fit; ``nothing``: what
+    to say when there is no complete grey shape."""
     if view.state is not None:
-        view.session.status.emit("This frame is already annotated")
+        view.session.status.emit("This frame is already a training frame")
         return
     if view.predicted is None or not np.isfinite(view.predicted.points).all():
-        view.session.status.emit("Nothing to accept on this frame: propose (D) first")
+        view.session.status.emit(nothing)
         return
     new = view._editable_state()
     if view.predicted_kind == "detected":

@@ -42,12 +42,10 @@ class VerticalLabelAxis(pg.AxisItem):
             p.translate(c.x(), self.height() - 1 if not bottom else 1)
             p.rotate(-90)
             w = p.fontMetrics().horizontalAdvance(text)
-            align = QtCore.Qt.AlignmentFlag.AlignVCenter
-            box = QtCore.QRectF(-w - 1 if bottom else 1, -6, w, 12)
-            if bottom:
-                box.moveLeft(-w - 1)
-            p.drawText(box, align | (QtCore.Qt.AlignmentFlag.AlignRight if bottom else
-                                     QtCore.Qt.AlignmentFlag.AlignLeft), text)
+            flag = QtCore.Qt.AlignmentFlag
+            side = flag.AlignRight if bottom else flag.AlignLeft
+            p.drawText(QtCore.QRectF(-w - 1 if bottom else 1, -6, w, 12),
+                       flag.AlignVCenter | side, text)
             p.restore()
 
 

@@ -22,7 +22,7 @@ from core.tracking import tracker
 from workbench.commands import LandmarkState
 from workbench.items import FIXED
 from workbench.jobs import Job, JobBar
-from workbench.views.annotate import AnnotateView
+from workbench.views.annotate import AnnotateView, proposals
 
 __all__ = ["TrackView"]
 
@@ -259,19 +259,12 @@ class TrackView(AnnotateView):
             return 0
         return sum(r.provenance == "corrected" for r in p.iter_landmarks(m.id, kind="user"))
 
-    def accept_shown(self) -> None:  # A: the fit (the Annotate view's A accepts proposals too)
-        self.accept_fit()
-
     def accept_fit(self) -> None:
-        """Promote the shown prediction of this frame, unchanged, to a training frame."""
-        if self.state is not None:
-            self.session.status.emit("This frame is already a training frame")
-            return
-        if self.predicted is None or not np.isfinite(self.predicted.points).all():
-            self.session.status.emit("No fit to accept on this frame: track the media first")
-            return
-        self.commit(self._editable_state(), "Accept fit")
-        self.session.status.emit(f"Frame {self.session.frame + 1} accepted as a training frame")
+        """Promote the shown prediction (or proposal) of this frame, unchanged, to a training
+        frame (A)."""
+        proposals.accept_shown(self, "No fit to accept on this frame: track the media first")
+
+    accept_shown = accept_fit
 
     def retrain(self) -> None:
         """Train a new model on every user frame, promoted ones included, then re-track."""
