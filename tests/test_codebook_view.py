@@ -284,7 +284,7 @@ def test_a_failing_build_is_a_message(qtbot, make_view, tmp_path):
     session.open_project(Project.create(tmp_path / "empty"))
     with qtbot.waitSignal(view.buildFailed, timeout=30_000) as sig:
         qtbot.mouseClick(view.build_button, LEFT)
-    assert "project.json" in sig.args[0]
+    assert "no talker has annotated frames" in sig.args[0]
     assert "failed" in view.message.text() and view.message.isVisible()
     qtbot.waitUntil(lambda: not view.is_building(), timeout=10_000)
 

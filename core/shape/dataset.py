@@ -153,7 +153,9 @@ def project_training_data(project, scheme: Scheme, rep: Reporter | None = None,
     """(images, shapes, names, skipped) from ``project``'s user landmark sets.
 
     A model is of one person: only media of ``source`` (see :func:`media_source`) are used;
-    ``"auto"`` takes :func:`default_training_source`, None takes every media.
+    ``"auto"`` takes :func:`default_training_source`, None takes every media. Media held out
+    for evaluation (attribute ``split`` = ``test``) never train: their frames are counted in
+    ``skipped["held-out media"]``.
     Frames with unplaced (NaN) points or landmarks of another scheme are skipped and counted
     in ``skipped`` (a dict reason -> count). ``rep`` reports progress and checks cancellation.
     """
@@ -161,9 +163,12 @@ def project_training_data(project, scheme: Scheme, rep: Reporter | None = None,
     if source == "auto":
         source = default_training_source(project)
     media = {m.id: m for m in project.media() if source is None or media_source(m) == source}
+    held = {i for i, m in media.items() if (m.attributes or {}).get("split") == "test"}
     rows = [r for r in project.iter_landmarks(kind="user") if r.media_id in media]
     images, shapes, names = [], [], []
-    skipped = {"unplaced points": 0, "another scheme": 0}
+    skipped = {"unplaced points": 0, "another scheme": 0,
+               "held-out media": sum(r.media_id in held for r in rows)}
+    rows = [r for r in rows if r.media_id not in held]
     for k, row in enumerate(rows):
         rep.step(k / max(len(rows), 1), f"reading annotated frame {k + 1}/{len(rows)}")
         if not np.isfinite(row.points).all():

@@ -35,6 +35,7 @@ from typing import Iterable, Sequence
 
 from core.media.progress import CancelFn, ProgressFn, Reporter
 from core.store.records import StoreError
+from core.store.splits import DEFAULT_HELD_OUT, assign_split
 
 __all__ = ["Recording", "RecordingResult", "ImportReport", "find_recordings",
            "import_recordings", "VIDEO_SUFFIXES", "SPEECH_SUFFIXES"]
@@ -88,6 +89,8 @@ class ImportReport:
     results: list[RecordingResult] = field(default_factory=list)
     seconds: float = 0.0
     workers: int = 1
+    talker: str = ""
+    held_out: list[str] = field(default_factory=list)
 
     @property
     def failed(self) -> list[RecordingResult]:
@@ -98,7 +101,8 @@ class ImportReport:
                 "added": sum(r.added for r in self.results),
                 "aligned": sum(r.aligned for r in self.results),
                 "failed": len(self.failed), "seconds": round(self.seconds, 2),
-                "workers": self.workers, "results": [asdict(r) for r in self.results]}
+                "workers": self.workers, "talker": self.talker, "held_out": self.held_out,
+                "results": [asdict(r) for r in self.results]}
 
 
 def _speech_files(dirs: Sequence[Path]) -> dict[str, dict[str, Path]]:
@@ -194,13 +198,16 @@ def _read_phones(speech: Path):
 
 
 def import_recordings(project, recordings: Sequence[Recording], *, talker: str | None = None,
-                      workers: int | None = None, progress: ProgressFn | None = None,
+                      workers: int | None = None, held_out: float = DEFAULT_HELD_OUT,
+                      progress: ProgressFn | None = None,
                       cancel: CancelFn | None = None) -> ImportReport:
     """Add ``recordings`` to ``project`` (a :class:`core.store.Project`) and store their
     alignments; see the module docstring. ``talker``: the ``source`` of every media (default:
-    the name of the folder the recordings are in: one person per folder). ``workers``: alignment processes (default: the cores, at most
-    the recordings to align). Cancelling stops after the recording in hand; what was stored
-    stays."""
+    the name of the folder the recordings are in: one person per folder). ``workers``:
+    alignment processes (default: the cores, at most the recordings to align). ``held_out``:
+    the share of the talker's sentences held out for evaluation (:func:`assign_split`, seed 0;
+    recordings that already have a split keep it). Cancelling stops after the recording in
+    hand; what was stored stays."""
     t0 = time.perf_counter()
     rep = Reporter(progress, cancel)
     report = ImportReport()
@@ -242,6 +249,9 @@ def import_recordings(project, recordings: Sequence[Recording], *, talker: str |
                 break
         for rec, res in pending:
             res.error = f"{rec.speech}: the aligner crashed on it ({rec.video.name})"
+    report.talker = talker or ""
+    if talker and any(r.added for r in report.results):
+        report.held_out = list(assign_split(project, talker, held_out).test)
     report.seconds = time.perf_counter() - t0
     return report
 

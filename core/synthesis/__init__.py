@@ -14,7 +14,7 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
                  "truth_landmarks", "parameter_weights", "observation_areas", "context_weights",
                  "eq3_distances", "eq4_similarities", "default_gamma", "FORMAT",
                  "FORMAT_VERSION", "CONTEXT_WIDTH"],
-    "talker_codebook": ["build_talker_codebook", "LANDMARK_SOURCES"],
+    "talker_codebook": ["build_talker_codebook", "build_project_codebook", "LANDMARK_SOURCES"],
     "unit_selection": ["SynthError", "Example", "Choice", "SynthResult", "synthesize_parameters",
                        "context_similarity", "smooth_trajectory", "gcv_lambda", "resolve_phone",
                        "LAMBDA_GRID"],
@@ -26,4 +26,6 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
                    "landmark_track", "join_velocity_jumps", "DOMINANCE_ALPHA", "DOMINANCE_THETA",
                    "METRICS"],
     "utterance": ["Utterance", "compute_utterance", "reweight_codebook"],
+    "sources": ["SynthesisInputs", "synthesis_inputs", "codebook_model", "SourceError"],
+    "composite": ["Backdrop", "talker_backdrop", "feather_alpha", "pingpong_index"],
 })

@@ -334,13 +334,14 @@ def evaluate(codebook, model, *, project_dir=None, n_values: Sequence[int] = (1,
 
 
 def evaluate_project(project_dir, **kwargs) -> Evaluation:
-    """:func:`evaluate` on ``PROJECT/codebook.npz`` and ``PROJECT/model.npz``."""
-    from core.model.face_model import FaceModel
-    from core.synthesis.codebook import Codebook
+    """:func:`evaluate` on ``PROJECT/codebook.npz`` and its model
+    (:func:`core.synthesis.sources.synthesis_inputs`: a sample's ``model.npz``, or the stored
+    model a talker's codebook was built on, whose held-out sentences are compared with their
+    tracked originals)."""
+    from core.synthesis.sources import SourceError, synthesis_inputs
 
-    project = Path(project_dir)
-    for f in ("codebook.npz", "model.npz"):
-        if not (project / f).exists():
-            raise EvaluationError(f"{project / f} is missing (run workbench codebook {project})")
-    return evaluate(Codebook.load(project / "codebook.npz"), FaceModel.load(project / "model.npz"),
-                    project_dir=project, **kwargs)
+    try:
+        inputs = synthesis_inputs(project_dir)
+    except SourceError as exc:
+        raise EvaluationError(str(exc)) from None
+    return evaluate(inputs.codebook, inputs.model, project_dir=Path(project_dir), **kwargs)

@@ -27,6 +27,7 @@ import numpy as np
 from core.media.atomic import atomic_open
 from core.media.progress import CancelFn, ProgressFn, Reporter
 from core.shape.align import Similarity
+from core.synthesis.composite import feather_alpha
 
 __all__ = ["RenderError", "pose_track", "render_frames", "render_video", "write_png_frames",
            "write_trajectory_csv", "background_frames", "utterance_phones", "make_video",
@@ -91,7 +92,7 @@ def _extent(model, params: np.ndarray, n_shape: int, poses: np.ndarray) -> tuple
 
 
 def render_frames(model, params: np.ndarray, *, n_shape: int | None = None, pose=None,
-                  background=None, size: tuple[int, int] | None = None,
+                  background=None, size: tuple[int, int] | None = None, feather: float = 0.0,
                   progress: ProgressFn | None = None, cancel: CancelFn | None = None
                   ) -> Iterator[np.ndarray]:
     """Yield one ``(H, W, 3)`` uint8 frame per row of ``params`` (n, K) raw ``(p, q)``.
@@ -106,6 +107,8 @@ def render_frames(model, params: np.ndarray, *, n_shape: int | None = None, pose
     pose : see :func:`pose_track`; required here (``render_video`` supplies the default).
     background : see :func:`background_frames`; sets the frame size.
     size : ``(H, W)`` without a background (default: the landmarks' extent).
+    feather : with a background, the blend's soft edge in pixels
+        (:func:`core.synthesis.composite.feather_alpha`; 0 pastes the face hard).
     """
     params = np.asarray(params, dtype=float)
     k = model.shape.n_modes if n_shape is None else int(n_shape)
@@ -133,8 +136,13 @@ def render_frames(model, params: np.ndarray, *, n_shape: int | None = None, pose
             if bg is not None:
                 shape = bg.shape[:2]
                 bg = _rgb(bg).astype(np.float32) * np.float32(1 / 255)
-            img, _ = warp.from_base(app[i - c0], pts[i - c0], shape if bg is not None else size,
-                                    background=bg)
+            if bg is not None and feather > 0:
+                face, mask = warp.from_base(app[i - c0], pts[i - c0], shape)
+                a = feather_alpha(mask, feather)[..., None]
+                img = bg + a * (face - bg)
+            else:
+                img, _ = warp.from_base(app[i - c0], pts[i - c0],
+                                        shape if bg is not None else size, background=bg)
             yield (np.clip(img, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
     rep.step(1.0, "rendered")
 
@@ -144,7 +152,7 @@ _CHUNK = 32
 
 
 def render_video(model, result, out_mp4, *, audio=None, pose=None, background=None,
-                 size: tuple[int, int] | None = None, crf: int = 18,
+                 size: tuple[int, int] | None = None, crf: int = 18, feather: float = 0.0,
                  progress: ProgressFn | None = None, cancel: CancelFn | None = None):
     """Render a :class:`core.synthesis.SynthResult` to an H.264 mp4, with audio if given.
 
@@ -152,7 +160,7 @@ def render_video(model, result, out_mp4, *, audio=None, pose=None, background=No
     ----------
     audio : a wav (or any audio/video file) path, ``(samples, rate)``, or None (silent).
     pose : default ``result.pose`` (the codebook's mean training pose); see :func:`pose_track`.
-    background, size : see :func:`render_frames`.
+    background, size, feather : see :func:`render_frames`.
 
     Returns the written file's :class:`core.media.VideoInfo`.
     """
@@ -163,7 +171,7 @@ def render_video(model, result, out_mp4, *, audio=None, pose=None, background=No
         audio, audio_rate = np.asarray(audio[0], np.float32), int(audio[1])
     frames = render_frames(model, result.params, n_shape=result.n_shape,
                            pose=result.pose if pose is None else pose, background=background,
-                           size=size)
+                           size=size, feather=feather)
     return write_video(out_mp4, frames, result.fps, audio=audio, audio_rate=audio_rate, crf=crf,
                        n_frames=len(result), progress=progress, cancel=cancel)
 
@@ -256,57 +264,76 @@ def open_background(path):
 
 def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, audio=None,
                transcript: str | None = None, n_best: int = 3, context: int = 1,
-               smoothing="gcv", csv_path=None, background=None,
+               smoothing="gcv", csv_path=None, background=None, backdrop: str | None = None,
+               on_black: bool = False, feather: float = 3.0,
                progress: ProgressFn | None = None, cancel: CancelFn | None = None) -> dict:
     """End to end: input (see :func:`utterance_phones`) -> synthesis -> mp4 with its audio.
 
-    ``project_dir`` holds ``codebook.npz`` and ``model.npz`` (a sample project); its
-    ``project.json`` frame size is used, or the size of ``background`` (an image or video
-    file, :func:`open_background`: the face is composited into it at the codebook's mean pose,
-    a shorter video holding its last frame). Returns a summary (frames, notes, timings...).
+    ``project_dir`` holds ``codebook.npz`` and its model (:func:`core.synthesis.sources.
+    synthesis_inputs`: a sample folder's ``model.npz``, or the stored model a talker's codebook
+    was built on). Where the face goes:
+
+    * a talker of a project store (default): composited into the talker's own video
+      (:mod:`core.synthesis.composite`): the recorded sentence ``backdrop`` (a media name;
+      default the shortest training sentence long enough), the face at each frame's tracked
+      head pose, blended with a ``feather`` px soft edge;
+    * ``background`` (an image or video file, :func:`open_background`): composited into it at
+      the codebook's mean pose, a shorter video holding its last frame;
+    * ``on_black`` (or a sample project without either): the face patch on black in the
+      project's frame size, as in the paper's viewing tests.
+
+    Returns a summary (frames, notes, timings, the backdrop used...).
     """
-    import json
     import tempfile
     import time
 
-    from core.model.face_model import FaceModel
-    from core.synthesis.codebook import Codebook
+    from core.synthesis.composite import talker_backdrop
+    from core.synthesis.sources import SourceError, synthesis_inputs
     from core.synthesis.unit_selection import synthesize_parameters
 
     project, rep = Path(project_dir), Reporter(progress, cancel)
-    for f in ("codebook.npz", "model.npz"):
-        if not (project / f).exists():
-            raise RenderError(f"{project / f} is missing (run workbench codebook {project})")
-    size = None
-    if (project / "project.json").exists():
-        fs = json.loads((project / "project.json").read_text(encoding="utf-8")).get("frame_size")
-        size = (int(fs[0]), int(fs[1])) if fs else None
-    bg = None if background is None else open_background(background)
     t = {"start": time.perf_counter()}
+    try:
+        inputs = synthesis_inputs(project)
+    except SourceError as exc:
+        raise RenderError(str(exc)) from None
+    t["load"] = time.perf_counter()
+    cb, model = inputs.codebook, inputs.model
+    bg = None if background is None or on_black else open_background(background)
     with tempfile.TemporaryDirectory(prefix="synth-") as tmp:
         rep.step(0.0, "phones and durations")
         segs, sound, source = utterance_phones(text=text, phones=phones, audio=audio,
                                                transcript=transcript, workdir=tmp)
         t["input"] = time.perf_counter()
-        rep.step(0.1, "loading the codebook and the model")
-        cb, model = Codebook.load(project / "codebook.npz"), FaceModel.load(project / "model.npz")
-        t["load"] = time.perf_counter()
         res = synthesize_parameters(cb, segs, n_best=n_best, context=context, smoothing=smoothing,
                                     fps=float(cb.settings.get("fps", 25.0)))
         t["synth"] = time.perf_counter()
-        info = render_video(model, res, out_mp4, audio=sound, size=size, background=bg,
+        pose, used, blend = None, None, 0.0
+        if bg is None and not on_black and (inputs.talker or backdrop) and inputs.is_store:
+            rep.step(0.15, "reading the talker's video")
+            try:
+                bd = talker_backdrop(project, cb, len(res), sentence=backdrop)
+            except ValueError as exc:
+                raise RenderError(str(exc)) from None
+            bg, pose = bd.for_frames(len(res))
+            used, blend = bd.sentence, feather
+        info = render_video(model, res, out_mp4, audio=sound, size=inputs.size, background=bg,
+                            pose=pose, feather=blend,
                             progress=rep.sub(0.2, 1.0).step if progress or cancel else None,
                             cancel=cancel)
         t["video"] = time.perf_counter()
     if csv_path is not None:
         write_trajectory_csv(csv_path, res)
     ms = lambda a, b: round((t[b] - t[a]) * 1e3, 1)
+    where = (f"the talker's video ({used})" if used else "background " + str(background)
+             if bg is not None else "black")
     return {"output": str(out_mp4), "source": source, "frames": info.n_frames, "fps": info.fps,
             "duration": round(res.duration, 3), "audio": info.has_audio,
-            "phones": " ".join(s.phone for s in segs), "notes": res.notes,
+            "phones": " ".join(s.phone for s in segs), "notes": inputs.notes + res.notes,
             "fallbacks": [{"target": c.target, "used": c.used} for c in res.choices
                           if c.used != c.target],
             "settings": res.settings, "csv": None if csv_path is None else str(csv_path),
             "background": None if background is None else str(background),
-            "ms": {"input": ms("start", "input"), "load": ms("input", "load"),
-                   "synthesis": ms("load", "synth"), "render_and_encode": ms("synth", "video")}}
+            "backdrop": used, "composited_into": where, "model": inputs.model_source,
+            "ms": {"input": ms("load", "input"), "load": ms("start", "load"),
+                   "synthesis": ms("input", "synth"), "render_and_encode": ms("synth", "video")}}

@@ -26,7 +26,7 @@ from core.shape.dataset import media_source
 from core.synthesis.codebook import Codebook, CodebookError, _sha256, assemble_codebook
 from core.synthesis.trajectory import Trajectory
 
-__all__ = ["build_talker_codebook", "LANDMARK_SOURCES"]
+__all__ = ["build_talker_codebook", "build_project_codebook", "LANDMARK_SOURCES"]
 
 LANDMARK_SOURCES = ("tracked", "user")
 
@@ -112,3 +112,98 @@ def build_talker_codebook(project, talker: str, *, model=None, landmarks: str = 
                              shape_weight=shape_weight, gamma=gamma, v_statistic=v_statistic,
                              settings=settings, project=str(project.directory), notes=notes,
                              t_start=t_start)
+
+
+class TrackedOrTruth:
+    """A ``landmarks_source`` for :func:`core.synthesis.codebook.build_codebook` on a sample
+    folder: each sentence's **tracked** landmarks where the project store holds a track of
+    every frame (the predicted sets of the latest model that tracked it: the paper's
+    workflow), else the sample's ground truth (``truth=True``: always the truth; ``tracked``
+    only: a sentence without a track is a :class:`CodebookError`). ``used`` counts them."""
+
+    def __init__(self, directory, mode: str = "auto"):
+        from core.store.project import Project
+
+        self.mode, self.used = mode, {"tracked": 0, "truth": 0}
+        self.store = Project.open(directory) if mode != "truth" and Project.is_project(
+            directory) else None
+        self.__name__ = {"truth": "truth_landmarks"}.get(mode, "tracked_landmarks")
+
+    def __call__(self, project_dir, entry: dict) -> np.ndarray:
+        from core.synthesis.codebook import truth_landmarks
+
+        lm = self._tracked(entry["id"]) if self.store is not None else None
+        if lm is not None:
+            self.used["tracked"] += 1
+            return lm
+        if self.mode == "tracked":
+            raise CodebookError(f"{entry['id']}: no track of every frame; track it first "
+                                f"(workbench track {project_dir}) or build from the truth")
+        self.used["truth"] += 1
+        return truth_landmarks(project_dir, entry)
+
+    def _tracked(self, name: str) -> np.ndarray | None:
+        try:
+            media = self.store.get_media(name)
+        except Exception:
+            return None
+        for model_id in sorted({t.model_id for t in self.store.tracks(media)
+                                if t.model_id is not None}, reverse=True):
+            lm = _frame_landmarks(self.store, media, "predicted", f"track:model={model_id}")
+            if lm is not None:
+                return lm
+        return None
+
+    def describe(self) -> str:
+        t, g = self.used["tracked"], self.used["truth"]
+        return "tracked" if not g else "truth" if not t else f"tracked ({t}), truth ({g})"
+
+    def close(self) -> None:
+        if self.store is not None:
+            self.store.close()
+
+
+def build_project_codebook(directory, *, talker: str | None = None, model=None,
+                           landmarks: str = "auto", progress: ProgressFn | None = None,
+                           cancel: CancelFn | None = None, **kwargs) -> Codebook:
+    """The codebook of a project folder, whichever kind it is.
+
+    ``talker`` None and a sample folder (``project.json``): the sample's manifest
+    (:func:`core.synthesis.codebook.build_codebook`), from each sentence's tracked landmarks
+    where the store has them, else the ground truth (:class:`TrackedOrTruth`; ``landmarks``
+    ``"auto"``, ``"tracked"`` or ``"truth"``; the codebook's ``landmarks_source`` says which
+    were used). Otherwise a project store: the talker's recordings
+    (:func:`build_talker_codebook`, ``landmarks`` ``"tracked"`` (``"auto"``) or ``"user"``;
+    ``talker`` None takes the one with the most annotated frames,
+    :func:`core.shape.dataset.default_training_source`). ``kwargs``: ``n_samples``,
+    ``shape_weight``, ``gamma``, ``v_statistic``."""
+    from pathlib import Path
+
+    from core.shape.dataset import default_training_source
+    from core.store.project import Project
+    from core.synthesis.codebook import build_codebook
+
+    directory = Path(directory)
+    if talker is None and (directory / "project.json").exists():
+        if landmarks not in ("auto", "tracked", "truth"):
+            raise CodebookError(f"a sample's codebook is built from tracked or truth "
+                                f"landmarks, not {landmarks!r}")
+        source = TrackedOrTruth(directory, landmarks)
+        try:
+            cb = build_codebook(directory, landmarks_source=source, progress=progress,
+                                cancel=cancel, **kwargs)
+        finally:
+            source.close()
+        cb.settings["landmarks_source"] = source.describe()
+        return cb
+    landmarks = "tracked" if landmarks == "auto" else landmarks
+    if not Project.is_project(directory):
+        raise CodebookError(f"{directory}: neither a sample folder (project.json) nor a project "
+                            "store (workbench import makes one)")
+    with Project.open(directory) as p:
+        talker = talker or default_training_source(p)
+        if not talker:
+            raise CodebookError(f"{directory}: no talker has annotated frames; annotate and "
+                                "train a model first")
+        return build_talker_codebook(p, talker, model=model, landmarks=landmarks,
+                                     progress=progress, cancel=cancel, **kwargs)

@@ -32,6 +32,7 @@ class Utterance:
     held-out sentence's own raw parameters at ``result.times`` (None otherwise).
     original_frames : (m, H, W, 3) its video frames; original_index : (n,) the original
     frame shown with each synthesised frame. gamma : the gamma used. workdir : its files.
+    backdrop : the recorded sentence the face was composited into (None: on black).
     """
 
     result: object
@@ -46,6 +47,7 @@ class Utterance:
     gamma: float = 0.0
     workdir: Path | None = None
     codebook: object = None
+    backdrop: str | None = None
 
 
 def reweight_codebook(codebook, gamma: float):
@@ -75,13 +77,18 @@ def _check_words(text: str) -> None:
 
 def compute_utterance(request: dict, codebook, model, *, n_best: int = 3, context: int = 1,
                       smoothing="gcv", gamma: float | None = None, fps: float | None = None,
-                      size=None, workdir=None, progress=None, cancel=None) -> Utterance:
+                      size=None, workdir=None, composite: dict | None = None, progress=None,
+                      cancel=None) -> Utterance:
     """Input -> phones -> parameters (Section 4) -> frames, off the GUI thread (no Qt).
 
     ``request``: ``{"mode": "text", "text", "lts"}``, ``{"mode": "phones", "phones", "audio"}``,
     ``{"mode": "audio", "audio", "transcript"}`` or ``{"mode": "heldout", "sentence", "video"}``.
     ``codebook`` the loaded codebook (``gamma`` re-weights it, :func:`reweight_codebook`);
     ``size`` (H, W) of the frames (None: the landmarks' extent); files go to ``workdir``.
+    ``composite``: ``{"directory": project store, "feather": px}`` puts the face into the
+    talker's own video (:func:`core.synthesis.composite.talker_backdrop`: a held-out
+    sentence's own recording, else a training sentence long enough), at each backdrop frame's
+    head pose; None renders the face on black.
     """
     from core.media.progress import Reporter
     from core.synthesis.render import render_frames, utterance_phones
@@ -144,11 +151,21 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int = 3, contex
     if len(res) == 0:
         raise SynthError("the utterance is shorter than one frame")
     end = 0.9 if video else 0.97
-    frames = np.stack(list(render_frames(model, res.params, n_shape=res.n_shape, pose=res.pose,
-                                         size=size, progress=rep.sub(0.15, end).step,
-                                         cancel=cancel)))
+    pose, bgs, feather, backdrop = res.pose, None, 0.0, None
+    if composite:
+        from core.synthesis.composite import talker_backdrop
+
+        rep.step(0.13, "reading the talker's video")
+        bd = talker_backdrop(composite["directory"], codebook, len(res),
+                             sentence=sid if sid in codebook.poses else None)
+        bgs, pose = bd.for_frames(len(res))
+        feather, backdrop = float(composite.get("feather", 3.0)), bd.sentence
+    frames = np.stack(list(render_frames(model, res.params, n_shape=res.n_shape, pose=pose,
+                                         size=size, background=bgs, feather=feather,
+                                         progress=rep.sub(0.15, end).step, cancel=cancel)))
     utt = Utterance(res, frames, Path(audio) if audio else None, source, label, sid,
-                    gamma=float(cb.gamma), workdir=workdir, codebook=codebook)
+                    gamma=float(cb.gamma), workdir=workdir, codebook=codebook,
+                    backdrop=backdrop)
     if sid:
         utt.original = np.asarray(codebook.trajectories[sid](res.times))
         if video:

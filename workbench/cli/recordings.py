@@ -19,6 +19,10 @@ def add_import(sub) -> None:
                     "they are in)")
     im.add_argument("--transcripts", metavar="DIR",
                     help="look for alignments and transcripts (same stem) here too")
+    im.add_argument("--held-out", type=float, default=0.10, metavar="SHARE",
+                    help="share of the talker's sentences held out for evaluation, never used "
+                         "for training or the codebook (default 0.10; recordings already "
+                         "split keep theirs; change it with workbench split --reset)")
     im.add_argument("--workers", type=int, help="alignment processes (default: the cores)")
     im.add_argument("--dry-run", action="store_true",
                     help="list what would be imported and how, change nothing")
@@ -48,13 +52,17 @@ def cmd_import(args) -> int:
         project = Project.create(d)
     with project:
         report = import_recordings(project, recordings, talker=args.talker,
-                                   workers=args.workers, progress=progress_bar(args))
+                                   workers=args.workers, held_out=args.held_out,
+                                   progress=progress_bar(args))
     out = report.to_dict()
     if args.json:
         print(json.dumps(out, indent=1))
     else:
         print(f"{d}: {out['added']} of {out['recordings']} recordings added, {out['aligned']} "
               f"with phone alignments, in {out['seconds']:.1f} s ({out['workers']} workers)")
+        if out["held_out"]:
+            print(f"held out for evaluation (talker {out['talker']}): {len(out['held_out'])} "
+                  f"sentences: {' '.join(out['held_out'])}")
         for r in report.results:
             if r.error:
                 print(f"  failed: {r.name}: {r.error}")
@@ -127,6 +135,9 @@ def add_propose(sub) -> None:
     pr.add_argument("--frame", type=int, action="append", metavar="N",
                     help="propose on this frame (1-based, as the GUI counts; repeatable) of "
                          "each --media instead")
+    pr.add_argument("--held-out", action="store_true",
+                    help="also propose on the held-out recordings (left out by default: they "
+                         "never train; --media names them explicitly)")
     pr.add_argument("--accept", action="store_true",
                     help="store them as the user's (provenance 'accepted'), so training uses "
                          "them; frames the user annotated are left alone")
@@ -146,6 +157,8 @@ def cmd_propose(args) -> int:
         media = [project.get_media(n) for n in args.media] if args.media else project.media()
         if args.talker:
             media = [m for m in media if media_source(m) == args.talker]
+        if not args.media and not args.held_out:   # held-out sentences never train
+            media = [m for m in media if (m.attributes or {}).get("split") != "test"]
         if not media:
             raise CommandError(f"{args.project}: no media to propose on"
                                + (f" for talker {args.talker!r}" if args.talker else ""))

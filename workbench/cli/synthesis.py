@@ -19,10 +19,16 @@ def add_codebook(sub) -> None:
     cb.add_argument("project", help="sample project folder (with project.json), or a project "
                     "of imported recordings with --talker")
     cb.add_argument("--talker", help="build it from this talker's recordings in the project "
-                    "store: their tracked landmarks, stored alignments and split")
+                    "store: their tracked landmarks, stored alignments and split (default for "
+                    "a project of imported recordings: the talker with the most annotated "
+                    "frames); the codebook replaces PROJECT/codebook.npz")
     cb.add_argument("--model", help="with --talker: model name or id (default the latest)")
-    cb.add_argument("--landmarks", choices=("tracked", "user"), default="tracked",
-                    help="with --talker: the tracker's landmarks (default) or the user's")
+    cb.add_argument("--landmarks", choices=("auto", "tracked", "user", "truth"),
+                    default="auto",
+                    help="the tracker's landmarks wherever every frame of a sentence is "
+                         "tracked (auto, the default; a sample's other sentences from its "
+                         "ground truth), only tracked ones, the user's (a talker), or a "
+                         "sample's ground truth (truth)")
     cb.add_argument("--samples", type=int, default=5,
                     help="samples per phone sub-trajectory, N in Eq. 3 (default 5)")
     cb.add_argument("--shape-weight", type=float, default=0.5,
@@ -55,21 +61,17 @@ def _register_codebook(project: Path, path: Path, cb) -> None:
 def cmd_codebook(args) -> int:
     from core.media import VideoError
     from core.speech import AlignmentFormatError, UnknownPhoneError
-    from core.synthesis import CodebookError, build_codebook
+    from core.synthesis import CodebookError
 
     project = Path(args.project)
     out = project / "codebook.npz"
     common = dict(n_samples=args.samples, shape_weight=args.shape_weight, gamma=args.gamma,
                   v_statistic=args.v_statistic, progress=progress_bar(args))
     try:
-        if args.talker:
-            from core.synthesis import build_talker_codebook
+        from core.synthesis import build_project_codebook
 
-            with open_store(project, "; workbench import makes one") as store:
-                cb = build_talker_codebook(store, args.talker, model=args.model,
-                                           landmarks=args.landmarks, **common)
-        else:
-            cb = build_codebook(project, **common)
+        cb = build_project_codebook(project, talker=args.talker, model=args.model,
+                                    landmarks=args.landmarks, **common)
         cb.save(out)
     except (CodebookError, AlignmentFormatError, UnknownPhoneError, VideoError) as exc:
         raise CommandError(str(exc)) from None
@@ -109,7 +111,8 @@ def add_synth(sub) -> None:
     """``workbench synth``."""
     sy = sub.add_parser("synth", help="synthesise a talking-face video (Section 4) from text, "
                         "a phone file, or audio with its transcript")
-    sy.add_argument("project", help="sample project folder with codebook.npz and model.npz")
+    sy.add_argument("project", help="a project folder with codebook.npz (workbench codebook) "
+                    "and its model")
     src = sy.add_mutually_exclusive_group(required=True)
     src.add_argument("--text", help="text to speak (Festival gives the phones and the audio)")
     src.add_argument("--phones", metavar="FILE",
@@ -124,8 +127,15 @@ def add_synth(sub) -> None:
                     help="gcv (default), off, or a spline weight lam (frames^3)")
     sy.add_argument("--csv", metavar="FILE", help="also write the parameter trajectory as CSV")
     sy.add_argument("--background", metavar="FILE",
-                    help="composite the face into this video or image (default: black) at "
-                         "the talker's mean pose")
+                    help="composite the face into this video or image at the talker's mean "
+                         "pose (default: a talker's own video, else black)")
+    sy.add_argument("--backdrop", metavar="SENTENCE",
+                    help="a talker's codebook: composite into this recorded sentence's video "
+                         "(default: the shortest training sentence long enough)")
+    sy.add_argument("--on-black", action="store_true",
+                    help="the face patch on black, as in the paper's viewing tests")
+    sy.add_argument("--feather", type=float, default=3.0, metavar="PX",
+                    help="soft edge of the composited face in pixels (default 3; 0 = hard)")
     sy.add_argument("--json", action="store_true")
     sy.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     sy.set_defaults(func=cmd_synth)
@@ -141,7 +151,8 @@ def cmd_synth(args) -> int:
         summary = make_video(args.project, args.output, text=args.text, phones=args.phones,
                              audio=args.audio, transcript=args.transcript, n_best=args.n,
                              context=args.context, smoothing=args.smoothing, csv_path=args.csv,
-                             background=args.background,
+                             background=args.background, backdrop=args.backdrop,
+                             on_black=args.on_black, feather=args.feather,
                              progress=progress_bar(args))
     except (RenderError, SynthError, CodebookError, VideoError, AlignmentFormatError,
             UnknownPhoneError, UnknownWordError, AlignmentFailed, ValueError) as exc:
@@ -151,7 +162,7 @@ def cmd_synth(args) -> int:
         return 0
     print(f"wrote {summary['output']}: {summary['frames']} frames at {summary['fps']:g} fps, "
           f"{summary['duration']:.2f} s, {'with' if summary['audio'] else 'no'} audio "
-          f"(phones from {summary['source']})")
+          f"(phones from {summary['source']}); the face on {summary['composited_into']}")
     print(f"phones: {summary['phones']}")
     for note in summary["notes"]:
         print(f"note: {note}")
@@ -165,7 +176,8 @@ def add_eval(sub) -> None:
     """``workbench eval``."""
     ev = sub.add_parser("eval", help="objective evaluation on the held-out sentences against "
                         "baselines (random, viseme lookup, Cohen-Massaro)")
-    ev.add_argument("project", help="sample project folder with codebook.npz and model.npz")
+    ev.add_argument("project", help="a project folder with codebook.npz (workbench codebook) "
+                    "and its model")
     ev.add_argument("--n", type=int, nargs="+", default=[1, 3, 5],
                     help="values of N to evaluate (default 1 3 5)")
     ev.add_argument("--context", type=int, default=1)

@@ -20,18 +20,24 @@ __all__ = ["build_job", "CodebookBuilder", "CODEBOOK_FILE"]
 CODEBOOK_FILE = "codebook.npz"
 
 
-def build_job(directory, out_name: str = "codebook.npz", build=None, parent=None) -> Job:
+def build_job(directory, out_name: str = "codebook.npz", build=None, parent=None,
+              talker: str | None = None) -> Job:
     """A :class:`~workbench.jobs.Job` (not started): ``build(directory)`` (default
-    ``core.synthesis.build_codebook``) then ``save(directory / out_name)`` (atomic); it
+    ``core.synthesis.build_project_codebook``: a sample's manifest, or ``talker``'s tracked
+    recordings in the project store) then ``save(directory / out_name)`` (atomic); it
     succeeds with ``(codebook, path)``."""
     directory = Path(directory)
     out = directory / out_name
 
     def work(progress, cancel):
-        from core.synthesis import build_codebook
+        from core.synthesis import build_project_codebook
 
         rep = Reporter(progress, cancel)
-        cb = (build or build_codebook)(directory, progress=rep.sub(0.0, 0.97).step, cancel=cancel)
+        if build is not None:
+            cb = build(directory, progress=rep.sub(0.0, 0.97).step, cancel=cancel)
+        else:
+            cb = build_project_codebook(directory, talker=talker,
+                                        progress=rep.sub(0.0, 0.97).step, cancel=cancel)
         rep.step(0.97, f"saving {out.name}")
         cb.save(out)
         return cb, str(out)
@@ -72,12 +78,13 @@ class CodebookBuilder(QtCore.QObject):
     def is_running(self) -> bool:
         return self.thread is not None
 
-    def start(self, directory) -> bool:
-        """Start building ``directory``'s codebook; False if a build is running."""
+    def start(self, directory, talker: str | None = None) -> bool:
+        """Start building ``directory``'s codebook (of ``talker``'s recordings, or the
+        sample's); False if a build is running."""
         if self.thread is not None:
             return False
         self.directory = Path(directory)
-        self.thread = build_job(self.directory, CODEBOOK_FILE, self._build_fn, self)
+        self.thread = build_job(self.directory, CODEBOOK_FILE, self._build_fn, self, talker)
         self.thread.progress.connect(self.progress)
         self.thread.succeeded.connect(lambda result: self._on_built(*result))
         self.thread.failed.connect(self.failed)

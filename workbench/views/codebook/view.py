@@ -429,12 +429,26 @@ class CodebookView(QtWidgets.QWidget):
         if project is None:
             self._say("Open a project first: the codebook is built from its sample folder")
             return False
-        self.builder.start(project.directory)
+        talker = self.build_talker()
+        self.builder.start(project.directory, talker)
         self.controls.set_building(True, True)
         self.controls.set_progress(0.0)
-        self._say(f"Building the codebook of {self.builder.directory.name}...")
+        self._say(f"Building the codebook of {talker or self.builder.directory.name}"
+                  + (" from its tracked recordings..." if talker else "..."))
         self.buildStarted.emit()
         return True
+
+    def build_talker(self) -> str | None:
+        """The talker whose codebook Build makes: the shown media's, when it is an imported
+        recording (or the project has no sample manifest); None builds the sample's."""
+        from core.shape import media_source
+
+        project, media = self.session.project, self.session.media
+        if media is not None and (media.attributes or {}).get("recording"):
+            return media_source(media)
+        if project is not None and not (Path(project.directory) / "project.json").exists():
+            return None if media is None else media_source(media)
+        return None
 
     def cancel_build(self) -> None:
         if self.builder.cancel():

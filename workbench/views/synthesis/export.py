@@ -83,15 +83,18 @@ def export_work(kind: str, path: Path, utterance, model, size):
 
 
 def _mp4(path: Path, utt, model, size):
-    """Render the utterance to an H.264 + AAC mp4 with its audio."""
+    """The utterance's frames as previewed (on black or in the talker's video) to an H.264 +
+    AAC mp4 with its audio."""
     if path.suffix.lower() != ".mp4":
         path = path.with_suffix(".mp4")
-    from core.synthesis import render_video
+    from core.media import write_video
+
+    frames = utt.frames
 
     def run(progress, cancel):
-        info = render_video(model, utt.result, path, audio=str(utt.audio) if utt.audio
-                            else None, size=size or utt.frames.shape[1:3],
-                            progress=progress, cancel=cancel)
+        info = write_video(path, iter(frames), utt.result.fps,
+                           audio=str(utt.audio) if utt.audio else None, crf=18,
+                           n_frames=len(frames), progress=progress, cancel=cancel)
         return ("mp4", path, f"Wrote {path}: {info.n_frames} frames, "
                              f"{'with' if info.has_audio else 'without'} audio")
 

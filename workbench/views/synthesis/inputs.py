@@ -173,10 +173,29 @@ class SettingsPanel(QtWidgets.QWidget):
         self.gamma_reset.setToolTip("Back to the codebook's own gamma")
         self.codebook_gamma = 1.0
         self.gamma_reset.clicked.connect(lambda: self.gamma_spin.setValue(self.codebook_gamma))
+        self.face_combo = QtWidgets.QComboBox()
+        self.face_combo.addItem("Face in the talker's video", "talker")
+        self.face_combo.addItem("Face on black", "black")
+        self.face_combo.setToolTip(
+            "Composite the synthesised face into the talker's own recording (head, hair, "
+            "background; a held-out sentence into its own video), or show the face patch on "
+            "black as in the paper's viewing tests")
+        self.set_backdrop_available(False)
         for w in (QtWidgets.QLabel("N"), self.n_spin, QtWidgets.QLabel("C"), self.c_spin,
                   QtWidgets.QLabel("Smoothing"), self.smooth_combo, self.lam_spin,
-                  QtWidgets.QLabel("\u03b3"), self.gamma_spin, self.gamma_reset):
+                  QtWidgets.QLabel("\u03b3"), self.gamma_spin, self.gamma_reset,
+                  self.face_combo):
             lay.addWidget(w)
+
+    def set_backdrop_available(self, available: bool) -> None:
+        """Offer the talker's video (a codebook of recorded sentences in a project store);
+        otherwise the face is on black."""
+        self.face_combo.setCurrentIndex(0 if available else 1)
+        self.face_combo.model().item(0).setEnabled(bool(available))
+
+    def backdrop(self) -> str:
+        """``"talker"`` or ``"black"``."""
+        return self.face_combo.currentData()
 
     def set_codebook_gamma(self, gamma: float) -> None:
         self.codebook_gamma = float(gamma)
@@ -205,4 +224,5 @@ class SettingsPanel(QtWidgets.QWidget):
 
     def values(self) -> dict:
         return {"n_best": self.n_spin.value(), "context": self.c_spin.value(),
-                "smoothing": self.smoothing(), "gamma": float(self.gamma_spin.value())}
+                "smoothing": self.smoothing(), "gamma": float(self.gamma_spin.value()),
+                "backdrop": self.backdrop()}

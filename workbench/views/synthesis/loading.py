@@ -15,8 +15,8 @@ from core.synthesis.utterance import _sha256
 from workbench.jobs import error_text
 
 __all__ = ["NotReady", "read_codebook", "read_manifest", "match_model", "parameter_names",
-           "sentence_text", "sentence_video", "frame_size", "CODEBOOK_FILE", "MODEL_FILE",
-           "NO_PROJECT_TEXT"]
+           "sentence_text", "sentence_video", "frame_size", "talker_frame_size", "CODEBOOK_FILE",
+           "MODEL_FILE", "NO_PROJECT_TEXT"]
 
 CODEBOOK_FILE = "codebook.npz"
 MODEL_FILE = "model.npz"
@@ -61,6 +61,13 @@ def match_model(codebook, directory: Path, session_model) -> tuple[object, str, 
     tried, notes = [], []
     path = directory / MODEL_FILE
     cands = []
+    named = cb.settings.get("model_file")
+    if named and named != MODEL_FILE and (directory / named).exists():
+        try:   # the stored model a talker's codebook was built on
+            cands.append((f"the project's model {cb.settings.get('model_name', named)}",
+                          load_model(directory / named)))
+        except Exception as exc:
+            tried.append(f"{named} is unreadable ({error_text(exc)})")
     if path.exists():
         try:
             cands.append((f"{MODEL_FILE}", load_model(path)))
@@ -125,6 +132,17 @@ def sentence_video(manifest: dict, directory: Path, project, sid: str) -> Path |
         except Exception:
             return None
     return None
+
+
+def talker_frame_size(project, codebook):
+    """(H, W) of the codebook's talker's media in the project store, or None."""
+    from core.shape import media_source
+
+    talker = None if codebook is None else codebook.settings.get("talker")
+    if project is None or not talker:
+        return None
+    media = [m for m in project.media() if media_source(m) == talker]
+    return (int(media[0].height), int(media[0].width)) if media else None
 
 
 def frame_size(manifest: dict):

@@ -202,6 +202,7 @@ class SynthView(QtWidgets.QWidget):
         self.parameter = 0
         self.trajectory.set_parameters(self.parameter_names(), 0)
         self.settings_panel.set_codebook_gamma(cb.gamma)
+        self.settings_panel.set_backdrop_available(self.can_composite())
         self.input_panel.set_heldout([(s, loading.sentence_text(self._manifest, cb, s))
                                       for s, sp in zip(cb.sentences, cb.splits) if sp == "test"])
         self.codebookChanged.emit(cb)
@@ -244,7 +245,17 @@ class SynthView(QtWidgets.QWidget):
 
     def frame_size(self):
         """(H, W) of the frames: the project's frame size (as ``workbench``'s make_video)."""
-        return loading.frame_size(self._manifest)
+        return loading.frame_size(self._manifest) or loading.talker_frame_size(
+            self.session.project, self.codebook)
+
+    def can_composite(self) -> bool:
+        """The codebook's sentences are recordings of a project store (their videos and head
+        poses are there), so the face can go into the talker's video."""
+        from core.store import Project
+
+        return (self.codebook is not None and self.directory is not None
+                and Project.is_project(self.directory) and bool(self.codebook.poses)
+                and bool(self.codebook.settings.get("talker")))
 
     # ------------------------------------------------------------------ synthesis
     def reweighted_codebook(self):
@@ -277,12 +288,15 @@ class SynthView(QtWidgets.QWidget):
         workdir = Path(self._tmp.name) / f"utt{self._counter:04d}"
         model, size, base = self.model, self.frame_size(), self.codebook
         fps = float(base.settings.get("fps", 25.0))
+        composite = {"directory": str(self.directory), "feather": 3.0} \
+            if settings.get("backdrop") == "talker" and self.can_composite() else None
 
         def run(progress, cancel):
             utt = compute_utterance(request, cb, model, n_best=settings["n_best"],
                                     context=settings["context"],
                                     smoothing=settings["smoothing"], fps=fps, size=size,
-                                    workdir=workdir, progress=progress, cancel=cancel)
+                                    workdir=workdir, composite=composite, progress=progress,
+                                    cancel=cancel)
             utt.codebook = base
             return utt
 
