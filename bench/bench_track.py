@@ -16,6 +16,10 @@ with 1 worker, then again (``force``) with 2 worker processes. Prints JSON lines
   the mouth width ``|p54 - p48|`` of the truth; all sentences, the training sentences and the
   held-out ones (mouth38 = iBUG indices 2-14, 31-35, 48-67).
 * ``track_flagged``: how many tracked frames were flagged, per flag, and the thresholds.
+* ``codebook_tracked_vs_truth``: the synthesis codebook built from the tracked landmarks (the
+  paper's workflow, the default wherever every frame is tracked) and from the sample's ground
+  truth, and ``workbench eval`` on each (N = 3): RMSE, correlation and landmark distance of the
+  synthesis of the held-out sentences, and their differences (tracked - truth).
 * ``track_block_detection``: a grey block painted over the mouth in 10 frames of a held-out
   sentence (through a custom frame source): how many of them are flagged, and how many other
   frames are (false alarms).
@@ -156,6 +160,30 @@ def main() -> None:
                       "thresholds": {k: v for k, v in last["thresholds"].items()}}), flush=True)
     print(json.dumps({"name": "track_block_detection", **_block_check(root, model_name),
                       "load_avg_1min": load()}), flush=True)
+    print(json.dumps({"name": "codebook_tracked_vs_truth", **_codebooks(root)}), flush=True)
+
+
+def _codebooks(root: Path) -> dict:
+    """The codebook from tracks and from the truth, each evaluated on the held-out sentences."""
+    from core.synthesis import build_project_codebook, evaluate, synthesis_inputs
+
+    model = synthesis_inputs(root).model if (root / "codebook.npz").exists() else None
+    out = {}
+    for mode in ("tracked", "truth"):
+        cb = build_project_codebook(root, landmarks=mode)
+        if model is None:
+            from core.model import FaceModel
+            model = FaceModel.load(root / "model.npz")
+        ev = evaluate(cb, model, project_dir=root, n_values=(3,))
+        row = ev.rows["N=3"]
+        out[mode] = {"landmarks_source": cb.settings["landmarks_source"],
+                     "gamma": round(float(cb.gamma), 4),
+                     **{k: round(float(row[k]), 4) for k in ("rmse", "r", "lm", "lm_truth")},
+                     "b_p_similarity": round(float(cb.S[cb.phonemes.index("B"),
+                                                        cb.phonemes.index("P")]), 3)}
+    out["difference_tracked_minus_truth"] = {
+        k: round(out["tracked"][k] - out["truth"][k], 4) for k in ("rmse", "r", "lm", "lm_truth")}
+    return out
 
 
 if __name__ == "__main__":
