@@ -156,6 +156,12 @@ class FitLevel:
         to_field[2] = r_inv[2] - (centre[0] * r_inv[0] - centre[1] * r_inv[1])
         to_field[3] = r_inv[3] - (centre[0] * r_inv[1] + centre[1] * r_inv[0])
         self.sim_from_c = to_field
+        # the vertex projection (fitter's _project) is linear in N^-1: the constant parts
+        # Q^T [1, i, s0] (2n, 3) of ``Q^T view(w (S - t) - s0)``, complex columns interleaved
+        one = np.ones(n, np.complex128)
+        self.unit_fields = np.stack([one.view(np.float64), (1j * one).view(np.float64),
+                                     self.s0z.view(np.float64)], axis=1)
+        self.Q_unit = Q.T @ self.unit_fields                                 # (nq, 3)
         # shape coefficients -> model-frame parameters p (ShapeModel): delta = Lm^-1 (Q_s c)
         modes_flat = np.asarray(shape_modes, float).reshape(len(shape_modes), 2 * n)
         qs = Q[:, 4:].T.reshape(-1, n, 2) @ np.linalg.inv(Lm).T
@@ -171,7 +177,12 @@ class FitLevel:
         tri_inv = np.linalg.inv(np.stack([e1, e2], axis=2))                  # (t, 2, 2)
         inc = np.zeros((n, len(tri)))
         inc[tri.ravel(), np.repeat(np.arange(len(tri)), 3)] = 1.0
-        avg = inc / np.maximum(inc.sum(axis=1, keepdims=True), 1.0)         # (n, t)
+        # weighted by the triangles' reference areas: a sliver's ill-conditioned affine (iBUG
+        # 0-1-2 on the jaw is 0.27 px^2 in a GRID model) would otherwise throw its vertices off
+        # at every compositional update (a plain mean made real-frame fits diverge, 44 px)
+        area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+        w_inc = inc * area[None, :]
+        avg = w_inc / np.maximum(w_inc.sum(axis=1, keepdims=True), 1e-12)    # (n, t)
         per_tri = np.zeros((len(tri), 2, n))                                 # [t, c, j]
         for k in range(2):
             for cc in range(2):

@@ -355,23 +355,32 @@ class AAMFitter:
         return float(np.sqrt(max(r2, 0.0) / len(e0))), e0, lam, extra
 
     @staticmethod
-    def _project(lev: FitLevel, S: np.ndarray, M: np.ndarray, t: np.ndarray, P: np.ndarray):
+    def _project(lev: FitLevel, S: np.ndarray, M: np.ndarray, t: np.ndarray, P: np.ndarray,
+                 P_unit: np.ndarray):
         """Project image vertices S (n, 2) onto N(s0 + Q_s c; M, t): returns (M, t, c).
 
         Complex form: a vertex is ``x + iy``, N is ``z -> m z + t`` with ``m = a + ib``, and a
-        (n,) complex array viewed as float64 is the interleaved ``(x1, y1, ...)`` of ``Q``."""
-        c = np.zeros(lev.n_shape)
+        (n,) complex array viewed as float64 is the interleaved ``(x1, y1, ...)`` of ``Q``.
+        With ``w = 1 / m`` the coefficients ``P view(w (S - t) - s0)`` are ``Re w P S + Im w
+        P iS - Re(w t) P 1 - Im(w t) P i - P s0``: two products per call (``P_unit`` = ``P [1,
+        i, s0]``), then a few scalar operations per similarity pass."""
         zS = np.ascontiguousarray(S, dtype=np.float64).view(np.complex128).ravel()
+        G = np.empty((P.shape[0], 5))
+        G[:, 0] = P @ zS.view(np.float64)
+        G[:, 1] = P @ (1j * zS).view(np.float64)
+        G[:, 2:] = -P_unit
+        Gs = lev.sim_from_c @ G[:4]                                         # (4, 5)
         m, tz = complex(M[0, 0], M[1, 0]), complex(t[0], t[1])
         for _ in range(4):
-            y = (zS - tz) * (1.0 / m) - lev.s0z        # N^-1(S) - s0, reference frame
-            coef = P @ y.view(np.float64)
-            al, be, tx, ty = lev.sim_from_c @ coef[:4]
+            w = 1.0 / m
+            wt = w * tz
+            v = np.array([w.real, w.imag, wt.real, wt.imag, 1.0])
+            al, be, tx, ty = (Gs @ v).tolist()
             tz += m * complex(tx, ty)
             m *= complex(1.0 + al, be)
-            c = coef[4:]
             if max(abs(al), abs(be)) < 1e-10 and max(abs(tx), abs(ty)) < 1e-8:
                 break
+        c = G[4:] @ v
         return np.array([[m.real, -m.imag], [m.imag, m.real]]), np.array([tz.real, tz.imag]), c
 
     @staticmethod
@@ -389,16 +398,17 @@ class AAMFitter:
             w = np.where(fixed[0], _FIX_WEIGHT, 1.0).repeat(2)
             QtW = Q.T * w
             P = np.linalg.solve(QtW @ Q, QtW)
+            P_unit = P @ lev.unit_fields
         else:
-            P = Q.T
+            P, P_unit = Q.T, lev.Q_unit
         if not np.isfinite(S).all():
             return (np.eye(2), np.zeros(2), np.zeros(lev.n_shape), S), 0, False, True
         M, t = _procrustes(lev.s0, S)
         scale0 = float(np.hypot(M[0, 0], M[1, 0]))
         lim = None if fixed is not None or _CLAMP_SD is None else _CLAMP_SD * lev.shape_sd
-        M, t, c = self._project(lev, S, M, t, P)
+        M, t, c = self._project(lev, S, M, t, P, P_unit)
         if lim is not None:
-            c = np.clip(c, -lim, lim)
+            c = np.minimum(np.maximum(c, -lim), lim)      # = np.clip, without its wrapper
         S = self._shape(lev, M, t, c)
         lam = None
         algo, additive = self.algorithm, self._update == "additive"
@@ -431,9 +441,9 @@ class AAMFitter:
                 S_new = S - np.einsum("nij,nj->ni", lev.vertex_jacobians(S), d)
                 if fixed is not None:
                     S_new[fixed[0]] = fixed[1][fixed[0]]
-                M, t, c = self._project(lev, S_new, M, t, P)
+                M, t, c = self._project(lev, S_new, M, t, P, P_unit)
             if lim is not None:
-                c = np.clip(c, -lim, lim)
+                np.minimum(np.maximum(c, -lim, out=c), lim, out=c)
             S_next = self._shape(lev, M, t, c)
             move = float(np.abs(S_next - S).max())               # NaN if S_next is not finite
             scale = float(np.hypot(M[0, 0], M[1, 0]))            # M = [[a, -b], [b, a]]
