@@ -134,7 +134,9 @@ def test_a_grey_block_over_the_mouth_is_flagged(sample, setup):
     res = tracker.track(source(), 0, 50)
     for i in block:
         assert res.flags[i] & HIGH_ERROR and res.flags[i] & FAILED, i
-        assert res.error[i] > thr.error
+        # above the learned bound or a rise over the clip's accepted residuals before it
+        assert res.error[i] > min(thr.error, tracker.settings.error_rise *
+                                  np.median(res.error[5:30]))
     clean = [i for i in range(50) if i not in block and i not in (35, 36)]
     assert not (res.flags[clean] & (HIGH_ERROR | OUTLIER | JUMP | FAILED)).any()
     assert point_errors(res.landmarks[45], truth[45])[MOUTH38].mean() < 1.5   # recovered
@@ -144,16 +146,19 @@ def test_a_grey_block_over_the_mouth_is_flagged(sample, setup):
 
 def test_mahalanobis_flags_an_absurd_shape(sample, setup):
     model, thr, tracker = setup
-    k = model.shape.n_modes
-    assert thr.mahalanobis == pytest.approx(chi2_quantile(0.999, k))
+    k = tracker.fitter.n_shape                        # the modes fitted (all, by default)
+    assert k == model.shape.n_modes
+    scale = thr.stats["mahalanobis_scale"]            # held-out spread / training spread
+    assert scale >= 1.0
+    assert thr.mahalanobis == pytest.approx(scale * chi2_quantile(0.999, k), rel=1e-3)
     with Project.open(sample) as p:
         truth = p.landmarks_array("s001", "truth")[1]
-    d2 = [mahalanobis(model, model.shape.project(s)[1]) for s in truth]
+    d2 = [mahalanobis(model, model.shape.project(s)[1], k) for s in truth]
     assert max(d2) < thr.mahalanobis
     pose, p0 = model.shape.project(truth[0])
     absurd = model.landmarks(pose, 5.0 * model.shape.pca.sd)          # 5 sd on every mode
-    assert mahalanobis(model, model.shape.project(absurd)[1]) > thr.mahalanobis
-    assert thr.check(3.0, mahalanobis(model, p0), 0.0) == 0
+    assert mahalanobis(model, model.shape.project(absurd)[1], k) > thr.mahalanobis
+    assert thr.check(3.0, mahalanobis(model, p0, k), 0.0) == 0
     frames, _ = frames_of(sample, "s001")
     res = tracker.track(iter(frames[:3]), 0, 3, {1: absurd, 2: truth[2]})
     assert res.flags[1] & OUTLIER and not res.flags[2] & OUTLIER

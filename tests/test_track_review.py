@@ -47,7 +47,9 @@ def test_the_retry_follows_the_tilted_head_that_project_out_loses(carphone):
         assert not (a["flags"][tilted] & FAILED).any()
         assert (a["flags"][tilted] & RETRIED).any()            # the retry was needed ...
         assert ((a["flags"] & (CHECKS | FAILED)) != 0).sum() <= 3
-        # ... because project-out alone fails on most of these frames
+        # project-out alone follows it too now: it failed on 27 of the 120 frames while the
+        # fitter's per-vertex Jacobians were a plain mean over the triangles (a sliver's
+        # affine threw the jaw off); weighted by the triangles' areas, it no longer does
         row = p.models()[-1]
         model = p.load_model(row)
         plain = TrackSettings(retry_algorithm=None)
@@ -55,7 +57,7 @@ def test_the_retry_follows_the_tilted_head_that_project_out_loses(carphone):
     d = carphone.parent / "plain"
     shutil.copytree(carphone, d)
     s = track_media(d, "carphone", model="five", settings=plain, thresholds=thr)
-    assert s.flagged["failed"] >= 15
+    assert s.flagged["failed"] <= 3
 
 
 def test_one_promoted_correction_improves_the_frames_near_it(carphone):

@@ -130,12 +130,14 @@ def _cascade():
     return c
 
 
-def detect_faces(image: np.ndarray) -> np.ndarray:
+def detect_faces(image: np.ndarray, sizes: tuple[float, float] | None = None) -> np.ndarray:
     """Frontal faces in ``image`` by OpenCV's Haar cascade (settings: :data:`DETECTOR`).
 
     Parameters
     ----------
     image : (H, W, 3) uint8 RGB or (H, W) uint8 grey.
+    sizes : optional (smallest, largest) box side in image pixels to search (e.g. around a
+        face size known from the frame before: far fewer scales, ~4x faster on GRID).
 
     Returns
     -------
@@ -155,9 +157,14 @@ def detect_faces(image: np.ndarray) -> np.ndarray:
     if DETECTOR["equalised"]:
         grey = cv2.equalizeHist(grey)
     side = max(DETECTOR["min_size_px"], round(DETECTOR["min_size_fraction"] * min(grey.shape)))
+    extra = {}
+    if sizes is not None:
+        side = max(side, int(sizes[0] * f))
+        top = max(side + 1, int(np.ceil(sizes[1] * f)))
+        extra["maxSize"] = (top, top)
     found = _cascade().detectMultiScale(grey, scaleFactor=DETECTOR["scale_factor"],
                                         minNeighbors=DETECTOR["min_neighbors"],
-                                        minSize=(side, side))
+                                        minSize=(side, side), **extra)
     boxes = np.asarray(found, dtype=float).reshape(-1, 4) / f
     return boxes[np.argsort(-boxes[:, 2] * boxes[:, 3], kind="stable")]
 

@@ -9,10 +9,13 @@ landmarks, parameters and flags, stored as predicted landmark sets and tracks.
 from core._lazy import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
-    "tracker": ["HIGH_ERROR", "OUTLIER", "JUMP", "REINIT", "FAILED", "RETRIED", "FLAG_NAMES",
-                "CHECKS", "TrackSettings", "Thresholds", "TrackResult", "Tracker", "mahalanobis",
-                "chi2_quantile", "suggest_frames", "mean_pose_start"],
+    "settings": ["HIGH_ERROR", "OUTLIER", "JUMP", "REINIT", "FAILED", "RETRIED", "REDETECTED",
+                 "FLAG_NAMES", "CHECKS", "MIN_SHAPE_MODES", "TrackSettings", "Thresholds",
+                 "mahalanobis", "chi2_quantile"],
+    "tracker": ["TrackResult", "Tracker", "mean_pose_start", "fit_no_worse"],
+    "review": ["suggest_frames"],
     "learn": ["learn_thresholds", "model_sources", "MAX_LEARNING_FRAMES"],
-    "batch": ["track_media", "track_range", "TrackSummary", "load_track", "run_batch",
-              "run_chunk", "plan_chunks", "coverage", "TrackError"],
+    "tracks": ["track_media", "track_range", "TrackSummary", "load_track", "plan_chunks",
+               "coverage", "TrackError"],
+    "batch": ["run_batch", "run_chunk"],
 })

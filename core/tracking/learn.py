@@ -1,6 +1,14 @@
-"""Learning the tracker's failure thresholds from a project's annotated frames (the rules are
-in :mod:`core.tracking.tracker`'s docstring, "Thresholds"), and which annotated frames belong to a
-model's talker. Used by :mod:`core.tracking.batch` before tracking a media.
+"""Learning the tracker's failure thresholds from a project's annotated frames and from fits of
+the talker's frames the model never saw (the rules are in :mod:`core.tracking.tracker`'s
+docstring, "Thresholds"), and which annotated frames belong to a model's talker. Used by
+:mod:`core.tracking.batch` before tracking a media.
+
+On GRID s1 (a model of 80 dlib-proposed frames of 80 clips; 20 clips it never saw, 1,476
+decodable frames): the old tracker (leave-one-out bounds, all 21 shape modes) flagged 69 of
+the 75 frames of ``bbaf3s`` as outliers; with the held-out bounds and 5 modes 76 frames are
+flagged (52 of them in ``bbaf3s``, whose good fits have 2-3x the usual residual), and all 10
+frames of a grey block painted over the mouth of ``bbal7s`` (``python -m
+bench.bench_track_real``).
 """
 from __future__ import annotations
 
@@ -9,12 +17,16 @@ from typing import Any, Mapping
 import numpy as np
 
 from core.fitting.basis import LUMA
+from core.fitting.blas import single_threaded_blas
 from core.fitting.fitter import AAMFitter
 from core.media.progress import CancelFn, ProgressFn, Reporter
 from core.model.face_model import FaceModel
 from core.shape.align import Similarity
 from core.shape.dataset import media_source
-from core.tracking.tracker import Thresholds, TrackSettings, chi2_quantile
+from core.store.records import StoreError
+from core.tracking.redetect import face_box_starts
+from core.tracking.tracker import (Thresholds, TrackSettings, chi2_quantile, fit_no_worse,
+                                   mahalanobis, mean_pose_start)
 
 __all__ = ["learn_thresholds", "model_sources", "MAX_LEARNING_FRAMES"]
 
@@ -73,15 +85,73 @@ def _loo_residuals(X: np.ndarray, G: np.ndarray, fitted: list[list[np.ndarray]],
     return np.asarray(out)
 
 
+def _robust_bound(v: np.ndarray) -> float:
+    """``exp(median + 5 x 1.4826 MAD)`` of ``log v`` (v > 0): the robust 5-sigma bound on a
+    log scale, as residuals scale with the clip (light, camera gain) more than they shift."""
+    lv = np.log(np.maximum(np.asarray(v, float), 1e-9))
+    med = float(np.median(lv))
+    return float(np.exp(med + 5.0 * 1.4826 * float(np.median(np.abs(lv - med)))))
+
+
+def _held_out(model: FaceModel, project, fitter: AAMFitter, rows, sources, n_runs: int,
+              rng: np.random.Generator, rep: Reporter) -> dict[str, np.ndarray]:
+    """Fits of unannotated frames of the talker's videos (module docstring of the tracker):
+    ``error``, ``d2`` of the 2nd and 3rd frame of each run, ``jump`` between the frames of a
+    run (px); empty arrays when there is no such frame."""
+    media = [m for m in project.media() if m.kind == "video" and m.n_frames >= 3
+             and (sources is None or media_source(m) in sources)]
+    out: dict[str, list] = {"error": [], "d2": [], "jump": []}
+    if not media or n_runs <= 0:
+        return {k: np.asarray(v, float) for k, v in out.items()}
+    start0 = mean_pose_start(model, [r[2] for r in rows])
+    k = fitter.n_shape
+    for j in range(n_runs * 3):                     # draws that hit annotated frames retried
+        if len(out["error"]) >= 2 * n_runs:
+            break
+        rep.step(len(out["error"]) / (2 * n_runs), "learning thresholds: held-out frames")
+        m = media[int(rng.integers(len(media)))]
+        i = int(rng.integers(m.n_frames - 2))
+        if set(range(i, i + 3)) & set(project.annotated_frames(m, "user").tolist()):
+            continue
+        try:
+            img = project.read_frame(m, i)
+        except (StoreError, ValueError, OSError):     # an unreadable clip: learn from others
+            media = [x for x in media if x.id != m.id]
+            if not media:
+                break
+            continue
+        fits = [fit_no_worse(fitter, img, st) for st in face_box_starts(img, model) + [start0]]
+        fits = [r for r in fits if r.errors and np.isfinite(r.landmarks).all()]
+        if not fits:
+            continue
+        S = min(fits, key=lambda r: r.errors[-1]).landmarks
+        for f in (i + 1, i + 2):
+            r = fit_no_worse(fitter, project.read_frame(m, f), S)
+            if not (r.errors and np.isfinite(r.landmarks).all()):
+                break
+            out["error"].append(float(r.errors[-1]))
+            out["d2"].append(mahalanobis(model, r.p, k))
+            out["jump"].append(float(np.linalg.norm(r.landmarks - S, axis=1).mean()))
+            S = r.landmarks
+    return {k: np.asarray(v, float) for k, v in out.items()}
+
+
 def learn_thresholds(model: FaceModel, project, *, settings: TrackSettings | Mapping | None = None,
                      fitter: AAMFitter | None = None, progress: ProgressFn | None = None,
                      cancel: CancelFn | None = None) -> Thresholds:
-    """Learn the failure thresholds from the project's user-annotated frames (module
-    docstring); values set in ``settings`` are kept as they are."""
-    s = TrackSettings.coerce(settings)
-    rep = Reporter(progress, cancel)
+    """Learn the failure thresholds from the project's user-annotated frames and held-out fits
+    of the talker's other frames (module docstring); values set in ``settings`` are kept as
+    they are."""
+    with single_threaded_blas():           # many small products: threads only contend
+        return _learn(model, project, TrackSettings.coerce(settings), fitter,
+                      Reporter(progress, cancel))
+
+
+def _learn(model: FaceModel, project, s: TrackSettings, fitter: AAMFitter | None,
+           rep: Reporter) -> Thresholds:
     fitter = fitter or s.fitter(model)
-    rows = _annotated_rows(model, project, sources=model_sources(project, model))
+    sources = model_sources(project, model)
+    rows = _annotated_rows(model, project, sources=sources)
     k = fitter.n_shape
     stats: dict[str, Any] = {"n_frames": len(rows), "mahalanobis_dof": k,
                              "mahalanobis_quantile": s.mahalanobis_quantile,
@@ -99,7 +169,7 @@ def learn_thresholds(model: FaceModel, project, *, settings: TrackSettings | Map
     app, sd = model.appearance, model.shape.pca.sd
     X, fitted, in_sample = [], [], []
     for j, (m, frame, pts) in enumerate(rows):
-        rep.step(j / len(rows), f"learning thresholds: frame {j + 1}/{len(rows)}")
+        rep.step(0.5 * j / len(rows), f"learning thresholds: frame {j + 1}/{len(rows)}")
         img = project.read_frame(m, frame)
         X.append(app.sample(img, pts).astype(np.float64))
         pose, p = model.shape.project(pts)
@@ -125,6 +195,7 @@ def learn_thresholds(model: FaceModel, project, *, settings: TrackSettings | Map
         stats.update(error_mean=round(float(e.mean()), 4), error_sd=round(float(e.std()), 4),
                      error_p99=round(float(np.percentile(e, 99)), 4), n_fits=len(e))
         thr.error = float(e.mean() + 3.0 * e.std())
+        stats["error_loo_bound"] = round(thr.error, 4)
     elif np.isfinite(in_sample).any():
         stats["error_rule"] = "2 x the largest in-sample residual (fewer than 3 frames)"
         thr.error = float(2.0 * np.nanmax(in_sample))
@@ -133,6 +204,24 @@ def learn_thresholds(model: FaceModel, project, *, settings: TrackSettings | Map
     width = float(np.ptp(shapes[:, :, 0], axis=1).mean())
     stats["jump_spread"] = round(spread, 4)
     thr.jump = max(2.0 * spread, 0.01 * width)
+    held = _held_out(model, project, fitter, rows, sources or {media_source(r[0]) for r in rows},
+                     s.calibration_runs, rng, rep.sub(0.5, 1.0))
+    if len(held["error"]) >= 10:
+        e, d2 = held["error"], held["d2"]
+        scale = max(1.0, float(np.median(d2)) / chi2_quantile(0.5, k)) if k else 1.0
+        loo = stats.get("error_loo_bound")
+        thr.error = _robust_bound(e) if loo is None else min(_robust_bound(e), 3.0 * loo)
+        if k:
+            thr.mahalanobis = scale * chi2_quantile(s.mahalanobis_quantile, k)
+        stats.update(
+            error_rule="held-out fits: median x exp(5 x 1.4826 MAD of log residuals), at most "
+                       "3 x the leave-one-out bound",
+            mahalanobis_rule="held-out fits: chi-square quantile x median(d2) / chi-square median",
+            held_out_fits=len(e), held_out_error_median=round(float(np.median(e)), 4),
+            held_out_error_p95=round(float(np.percentile(e, 95)), 4),
+            held_out_d2_median=round(float(np.median(d2)), 4), mahalanobis_scale=round(scale, 4),
+            held_out_jump_median=round(float(np.median(held["jump"])), 4),
+            held_out_jump_p95=round(float(np.percentile(held["jump"], 95)), 4))
     rep.step(1.0, "thresholds learned")
     return thr.overridden(s)
 

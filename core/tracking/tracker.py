@@ -10,40 +10,72 @@ Per frame (:meth:`Tracker.track`)
 * **Other frames** start from the previous frame's landmarks, moved by pyramidal Lucas-Kanade
   optical flow (``cv2.calcOpticalFlowPyrLK``, forward-backward checked: points moving back
   more than 1 px take the median motion of the good ones), then fitted
-  (:class:`core.fitting.AAMFitter`). A media's first frame starts from the nearest annotated frame,
-  else from ``fallback`` (:mod:`core.tracking.batch`: the mean shape at the mean pose of the
-  annotated frames of the talker's other media).
+  (:class:`core.fitting.AAMFitter`). A media's first frame starts from ``initial`` or the
+  nearest annotated frame; without either it is fitted from the model's template in the
+  frame's Haar face box (:mod:`core.tracking.redetect`) and from ``fallback``
+  (:mod:`core.tracking.batch`: the mean shape at the mean pose of the annotated frames of the
+  talker's other media), and the better fit is kept (REDETECTED when it is the face box's).
+* **Shape modes fitted**: all of the model's by default (``TrackSettings.shape_variance`` None);
+  a fraction there fits only the leading modes explaining it, at least ``MIN_SHAPE_MODES``.
+  Measured on the 40 GRID reference frames (``bench.bench_track_real``, model of 80 dlib
+  frames): all 21 modes 0.95 px mean, 1.12 px on the lips; the 5 modes of 85% 0.95 / 1.20 px.
+  (All modes diverged, 39 px, until the fitter's per-vertex Jacobians were weighted by the
+  triangles' areas: a sliver triangle on the jaw threw its vertices off.) A fit that stops at
+  the iteration cap with a larger residual than its start's is replaced by its start
+  (:func:`fit_no_worse`).
 * **Failure detection** on each fit: ``error`` = ``FitResult.errors[-1]`` (RMS grey-level
-  residual at the final shape after the best appearance fit) above ``Thresholds.error``:
-  HIGH_ERROR; ``mahalanobis`` = ``sum_i p_i^2 / lambda_i`` over the fitted shape modes above
-  ``Thresholds.mahalanobis``: OUTLIER; ``jump`` = mean landmark displacement from the previous
-  frame above ``Thresholds.jump``: JUMP (only checked when the previous frame was accepted).
+  residual at the final shape after the best appearance fit) above ``Thresholds.error``, or
+  above both ``TrackSettings.error_rise`` (2) x the median residual of the last 25 accepted
+  frames (once there are 5) and the leave-one-out bound of the training frames
+  (``stats["error_loo_bound"]``, below): HIGH_ERROR. The second bound follows the clip:
+  residuals of good fits differ between GRID clips by 3x (light), more than a grey block
+  over the mouth raises them (2.4x on bbal7s); ``mahalanobis`` = ``sum_i p_i^2 / lambda_i``
+  over the fitted shape modes above ``Thresholds.mahalanobis``: OUTLIER; ``jump`` = mean
+  landmark displacement from the previous frame above ``Thresholds.jump``: JUMP (only checked when
+  the previous frame was accepted).
 * **On failure, first a retry** from the same start with the accurate algorithm
   (``TrackSettings.retry_algorithm``, default simultaneous inverse compositional): project-out
   fitting is fast but assumes the appearance variation is captured well enough to be projected
   out, which fails first on a model of a few frames (on the carphone clip with five annotated
-  frames, project-out alone loses the tilted, open-mouthed head in 27 of 120 frames, the retry
-  in none). A retry that passes every check is kept, flagged RETRIED only (not for review).
+  frames, project-out alone lost the tilted, open-mouthed head in 27 of 120 frames before the
+  fitter's Jacobians were area-weighted, and in none since; the retry still rescues a few
+  frames there). A retry that passes every check is kept, flagged RETRIED only (not for review).
 * **Then re-initialisation**: the frame is refitted (with the retry algorithm, if any) from the
-  nearest annotated frame's landmarks, then from ``fallback``; the first refit passing every
-  check is kept (REINIT). If none passes, the least bad (smallest largest value / threshold
-  ratio) is kept, flagged REINIT | FAILED; the next frame then starts from the last accepted
+  nearest annotated frame's landmarks, from the template in the frame's Haar face box (the
+  box nearest the last accepted landmarks; ``TrackSettings.redetect``) and from
+  ``fallback``; of these fits and the failed one, the one with the smallest largest value /
+  threshold ratio is kept (REINIT, and REDETECTED if it started from the face box), flagged
+  FAILED as well if it still fails a check; the next frame then starts from the last accepted
   landmarks, without flow.
 
 Flags (uint8 bits): HIGH_ERROR 1, OUTLIER 2, JUMP 4 (found on the frame's first fit, and on the
 kept one if it failed; not kept when the retry passed), REINIT 8, FAILED 16 (the kept result
-still fails a check), RETRIED 32 (the accurate algorithm was needed). User frames
+still fails a check), RETRIED 32 (the accurate algorithm was needed), REDETECTED 64 (the kept
+fit started from the Haar face box). User frames
 are marked in the separate ``annotated`` array (they can carry HIGH_ERROR / OUTLIER, for review,
 never REINIT / FAILED).
 
 Thresholds (:func:`learn_thresholds`)
 --------------------------------------
 The annotated frames used are those of the model's talker(s) (the media of its training
-frames, by ``source`` attribute, else name: one person per model).
+frames, by ``source`` attribute, else name: one person per model). Bounds from the model's own
+training frames are too tight for video it never saw, so where the talker has frames that are
+not annotated, ``error`` and ``mahalanobis`` are learned from those (*held-out* fits, below);
+the leave-one-out rule is the fallback.
 
-* ``error``: every such annotated frame is fitted from its own landmarks perturbed slightly
-  (0.25 sd per shape mode, 2% of the face width of translation, +-2% scale, +-2 degrees;
-  ``perturbations`` starts per frame). The residual of each fitted appearance is measured
+* **held-out fits** (``TrackSettings.calibration_runs``, 24): runs of three consecutive
+  unannotated frames drawn at random from the talker's media; the first is fitted from the
+  Haar face box and from the mean pose of the annotated frames (the lower residual kept), the
+  next two each from the fit before, as tracking does. Their values on the 2nd and 3rd frames
+  give ``error`` = ``exp(median + 5 x 1.4826 MAD)`` of the log residuals (robust, and on a log
+  scale as a clip's light scales its residuals; some fits of the sample fail), at most 3 x
+  the leave-one-out bound below (a sample of mostly failed fits: 5 carphone frames), and
+  ``mahalanobis`` = the chi-square quantile below scaled by median(d2) / chi-square median (at
+  least 1): held-out shapes spread more than the training set on the same modes.
+* ``error`` (no held-out frames; its bound is kept in ``stats["error_loo_bound"]``): every
+  such annotated frame is fitted from its own landmarks perturbed slightly (0.25 sd per
+  shape mode, 2% of the face width of translation, +-2% scale, +-2 degrees; ``perturbations``
+  starts per frame). The residual of each fitted appearance is measured
   *leave-one-out*: against the grey appearance subspace (same modes, same construction as the
   fitter's) of an appearance PCA trained on the other annotated frames, because the model
   reconstructs its own training frames better than any tracked frame. The threshold is the
@@ -59,136 +91,27 @@ Any of them can be set in :class:`TrackSettings` instead (None = learned).
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import dataclass, replace
 from typing import Iterable, Mapping
 
 import cv2
 import numpy as np
-from scipy.special import gammaincinv
 
 from core.fitting.blas import single_threaded_blas
 from core.fitting.fitter import AAMFitter, FitResult
 from core.media.progress import CancelFn, ProgressFn, Reporter
 from core.model.face_model import FaceModel
 from core.shape.align import Similarity
+from core.tracking.redetect import face_box_starts
+from core.tracking.review import suggest_frames
+from core.tracking.settings import (CHECKS, FAILED, FLAG_NAMES, HIGH_ERROR, JUMP, OUTLIER,
+                                    REDETECTED, REINIT, RETRIED, Thresholds, TrackSettings,
+                                    chi2_quantile, mahalanobis)
 
-__all__ = ["HIGH_ERROR", "OUTLIER", "JUMP", "REINIT", "FAILED", "RETRIED", "FLAG_NAMES",
-           "CHECKS", "TrackSettings", "Thresholds", "TrackResult", "Tracker", "mahalanobis",
-           "chi2_quantile", "suggest_frames", "mean_pose_start"]
-
-HIGH_ERROR, OUTLIER, JUMP, REINIT, FAILED, RETRIED = 1, 2, 4, 8, 16, 32
-FLAG_NAMES = {HIGH_ERROR: "high_error", OUTLIER: "outlier", JUMP: "jump", REINIT: "reinit",
-              FAILED: "failed", RETRIED: "retried"}
-CHECKS = HIGH_ERROR | OUTLIER | JUMP
-
-
-@dataclass
-class TrackSettings:
-    """How to track. Fitter: ``algorithm``, ``n_levels``, ``max_iters``, ``eps`` (see
-    :class:`core.fitting.AAMFitter`). ``optical_flow``: move the previous landmarks by LK flow
-    (``flow_window`` px, ``flow_levels`` pyramid levels) before fitting. ``reinit``:
-    re-initialise failed frames. Thresholds: None = learned (module docstring).
-    ``chunk_frames``: batch / resume unit (:mod:`core.tracking.batch`). ``perturbations``,
-    ``seed``: threshold learning. ``retry_algorithm``: refit a failed frame with this
-    algorithm before re-initialising (None or the same as ``algorithm``: no retry)."""
-
-    algorithm: str = "project-out"
-    n_levels: int = 2
-    max_iters: int = 10
-    eps: float = 0.05
-    optical_flow: bool = True
-    flow_window: int = 21
-    flow_levels: int = 3
-    reinit: bool = True
-    retry_algorithm: str | None = "simultaneous"
-    error_threshold: float | None = None
-    mahalanobis_threshold: float | None = None
-    mahalanobis_quantile: float = 0.999
-    jump_threshold: float | None = None
-    chunk_frames: int = 1000
-    perturbations: int = 2
-    seed: int = 0
-
-    @classmethod
-    def coerce(cls, s: "TrackSettings | Mapping | None") -> "TrackSettings":
-        """Settings from None (defaults), a TrackSettings or a dict (unknown keys refused)."""
-        if s is None:
-            return cls()
-        if isinstance(s, cls):
-            return s
-        names = {f.name for f in fields(cls)}
-        bad = sorted(set(s) - names)
-        if bad:
-            raise ValueError(f"unknown track settings: {', '.join(bad)}")
-        return cls(**dict(s))
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    def fitter(self, model: FaceModel, algorithm: str | None = None) -> AAMFitter:
-        return AAMFitter(model, algorithm=algorithm or self.algorithm, n_levels=self.n_levels,
-                         max_iters=self.max_iters, eps=self.eps)
-
-
-@dataclass
-class Thresholds:
-    """Failure bounds: ``error`` (grey levels), ``mahalanobis`` (squared distance), ``jump``
-    (px); None switches that check off. ``stats``: how they were learned."""
-
-    error: float | None = None
-    mahalanobis: float | None = None
-    jump: float | None = None
-    stats: dict = field(default_factory=dict)
-
-    def check(self, error: float, d2: float, jump: float) -> int:
-        """Flag bits (HIGH_ERROR, OUTLIER, JUMP) of one frame's values; NaN error or shape
-        counts as failing, NaN jump (no previous frame) as passing."""
-        bits = 0
-        if self.error is not None and not error <= self.error:
-            bits |= HIGH_ERROR
-        if self.mahalanobis is not None and not d2 <= self.mahalanobis:
-            bits |= OUTLIER
-        if self.jump is not None and jump > self.jump:
-            bits |= JUMP
-        return bits
-
-    def severity(self, error: float, d2: float, jump: float) -> float:
-        """Largest value / threshold ratio (inf for NaN error); < 1 passes every check."""
-        r = [v / t for v, t in ((error, self.error), (d2, self.mahalanobis), (jump, self.jump))
-             if t is not None and t > 0 and not np.isnan(v)]
-        return float("inf") if np.isnan(error) else max(r, default=0.0)
-
-    def as_array(self) -> np.ndarray:
-        """(3,) float64 error, mahalanobis, jump (NaN = check off)."""
-        return np.array([np.nan if v is None else v for v in (self.error, self.mahalanobis,
-                                                              self.jump)], dtype=np.float64)
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: Mapping) -> "Thresholds":
-        return cls(**{f.name: d[f.name] for f in fields(cls) if f.name in d})
-
-    def overridden(self, s: TrackSettings) -> "Thresholds":
-        """These thresholds with the values set explicitly in ``s`` taking precedence."""
-        given = {"error": s.error_threshold, "mahalanobis": s.mahalanobis_threshold,
-                 "jump": s.jump_threshold}
-        return replace(self, **{k: float(v) for k, v in given.items() if v is not None})
-
-
-def chi2_quantile(q: float, k: int) -> float:
-    """The ``q`` quantile of the chi-square distribution with ``k`` degrees of freedom."""
-    return float(2.0 * gammaincinv(0.5 * k, q))
-
-
-def mahalanobis(model: FaceModel, p: np.ndarray, n_modes: int | None = None) -> float:
-    """Squared Mahalanobis distance ``sum_i p_i^2 / lambda_i`` of shape parameters ``p``."""
-    lam = np.asarray(model.shape.pca.eigenvalues, float)
-    k = len(lam) if n_modes is None else int(n_modes)
-    p = np.asarray(p, float)[:k]
-    return float(np.sum(p * p / np.maximum(lam[: len(p)], 1e-300)))
-
+__all__ = ["HIGH_ERROR", "OUTLIER", "JUMP", "REINIT", "FAILED", "RETRIED", "REDETECTED",
+           "FLAG_NAMES", "CHECKS", "TrackSettings", "Thresholds", "TrackResult", "Tracker",
+           "mahalanobis",
+           "chi2_quantile", "suggest_frames", "mean_pose_start", "fit_no_worse"]
 
 def mean_pose_start(model: FaceModel, shapes: Iterable[np.ndarray] | None = None) -> np.ndarray:
     """The mean shape at the mean pose (scale, rotation, translation averaged) of ``shapes``
@@ -201,6 +124,22 @@ def mean_pose_start(model: FaceModel, shapes: Iterable[np.ndarray] | None = None
         raise ValueError("no annotated shapes to place the mean shape")
     pr = np.array([[q.scale, q.rotation, q.tx, q.ty] for q in poses]).mean(axis=0)
     return model.landmarks(Similarity(*pr))
+
+
+def fit_no_worse(fitter: AAMFitter, image: np.ndarray, start: np.ndarray, fixed=None
+                 ) -> FitResult:
+    """``fitter.fit(image, start)``, or, when that stopped at the iteration cap with a larger
+    residual than its start's, the start projected onto the model (a fit of 0 iterations).
+    The fitter takes every
+    Gauss-Newton step, and on real video a step can climb (GRID bbaf3s frame 18 fitted from
+    its hand points: residual 6.8 -> 10.2 grey levels, 1.6 px away from them)."""
+    r = fitter.fit(image, start, fixed=fixed)
+    if r.converged:                     # only a fit stopped by the iteration cap is checked
+        return r
+    r0 = fitter.fit(image, start, fixed=fixed, max_iters=0)
+    if r0.errors and np.isfinite(r0.errors[-1]) and not r.errors[-1] <= r0.errors[-1]:
+        return r0
+    return r
 
 
 # ----------------------------------------------------------------------------- tracking
@@ -270,7 +209,8 @@ class Tracker:
             k = self.fitter.n_shape
             thresholds = Thresholds(None, chi2_quantile(self.settings.mahalanobis_quantile, k)
                                     if k else None).overridden(self.settings)
-        self.thresholds = thresholds
+        self.thresholds = self._now = thresholds
+        self._recent: list[float] = []
         self._k = self.fitter.n_shape
         self._retry: AAMFitter | None = retry_fitter
         r = self.settings.retry_algorithm
@@ -290,11 +230,24 @@ class Tracker:
         d2 = mahalanobis(self.model, r.p, self._k) if ok else float("nan")
         jump = float(np.linalg.norm(S - prev, axis=1).mean()) if prev is not None and ok \
             else float("nan")
-        bits = self.thresholds.check(err, d2, jump if check_jump else float("nan"))
+        bits = self._now.check(err, d2, jump if check_jump else float("nan"))
         return _Fit(S, r.p, r.q, err, d2, jump, bits, bool(r.converged))
 
+    def _accept(self, f: _Fit) -> None:
+        """Note an accepted frame's residual; the error bound of the next frames becomes
+        ``min(thresholds.error, max(error_rise x median of the last 25 accepted residuals,
+        the leave-one-out bound))``."""
+        if not np.isfinite(f.error) or not self.settings.error_rise:
+            return
+        self._recent = (self._recent + [f.error])[-25:]
+        if len(self._recent) >= 5:
+            local = float(self.settings.error_rise * np.median(self._recent))
+            local = max(local, float(self.thresholds.stats.get("error_loo_bound", 0.0)))
+            bound = local if self.thresholds.error is None else min(self.thresholds.error, local)
+            self._now = replace(self.thresholds, error=bound)
+
     def _severity(self, f: _Fit, check_jump: bool) -> float:
-        return self.thresholds.severity(f.error, f.d2, f.jump if check_jump else np.nan)
+        return self._now.severity(f.error, f.d2, f.jump if check_jump else np.nan)
 
     def _worse(self, a: _Fit, b: _Fit, check_jump: bool) -> bool:
         """Is fit ``a`` worse than ``b`` (larger largest value / threshold ratio)?"""
@@ -314,6 +267,20 @@ class Tracker:
         d = (p1 - p0).reshape(-1, 2).astype(float)
         d[~good] = np.median(d[good], axis=0)
         return pts + d
+
+    def _boxes(self, img: np.ndarray, near: np.ndarray | None) -> list[np.ndarray]:
+        """Start shapes from the frame's Haar face box (nearest ``near``), if re-detecting."""
+        if not self.settings.redetect:
+            return []
+        return face_box_starts(img, self.model, near=near)
+
+    def _first(self, img, fallback, fixed) -> tuple[_Fit, np.ndarray, bool]:
+        """A media's first frame without annotations: the better of the fits from the face
+        box and from ``fallback`` (fit, its start, whether the face box won)."""
+        tried = [(b, True) for b in self._boxes(img, None)] + [(fallback, False)]
+        fits = [(self._assess(fit_no_worse(self.fitter, img, st, fixed), None, False), st, d)
+                for st, d in tried]
+        return min(fits, key=lambda c: self._severity(c[0], False))
 
     def _annotated(self, img, pts, prev) -> _Fit:
         r = self.fitter.fit(img, pts, fixed=(np.ones(len(pts), bool), pts), max_iters=0)
@@ -363,6 +330,7 @@ class Tracker:
             return ann[int(keys[np.argmin(np.abs(keys - i))])] if len(keys) else None
 
         out: list[_Fit] = []
+        self._now, self._recent = self.thresholds, []
         prev = last_good = prev_grey = None
         prev_ok = False
         t0 = time.perf_counter()
@@ -383,42 +351,46 @@ class Tracker:
             fixed = None
             if i in ann_all:                       # partly placed: keep the placed points
                 fixed = (np.isfinite(ann_all[i]).all(axis=1), ann_all[i])
+            detected = False
             if prev is None and last_good is None:
                 begin = initial if initial is not None else nearest(i)
-                begin = fallback if begin is None else np.asarray(begin, float)
+                if begin is None:                  # no annotated frame: face box or fallback
+                    f, begin, detected = self._first(img, fallback, fixed)
+                begin = np.asarray(begin, float)
             elif prev_ok:
                 begin = self._flow(prev_grey, grey, prev) if s.optical_flow else prev
             else:
                 begin = last_good if last_good is not None else fallback
-            f = self._assess(self.fitter.fit(img, begin, fixed=fixed), prev, prev_ok)
+            if not detected:
+                f = self._assess(fit_no_worse(self.fitter, img, begin, fixed), prev,
+                                  prev_ok)
             found = f.bits
             again = self.retry_fitter if found else None
             if again is not None:
-                c = self._assess(again.fit(img, begin, fixed=fixed), prev, prev_ok)
+                c = self._assess(fit_no_worse(again, img, begin, fixed), prev, prev_ok)
                 if not c.bits:                  # the retry passes: kept, not for review
                     c.bits, found = RETRIED, 0
                     f = c
                 elif self._worse(f, c, prev_ok):
                     f = c
             if found and s.reinit:
-                tried = [f]
                 refit = again or self.fitter
-                for st in (nearest(i), fallback):
-                    if st is None:
-                        continue
-                    c = self._assess(refit.fit(img, st, fixed=fixed), prev, prev_ok)
-                    tried.append(c)
-                    if not c.bits:
-                        break
-                f = tried[-1] if not tried[-1].bits else min(
-                    tried, key=lambda c: self._severity(c, prev_ok))
-                f.bits = found | REINIT | (f.bits | FAILED if f.bits else 0)
+                starts = [(nearest(i), 0)] + [(b, REDETECTED) for b in self._boxes(
+                    img, last_good)] + [(fallback, 0)]
+                tried = [(f, REDETECTED if detected else 0)] + [
+                    (self._assess(fit_no_worse(refit, img, st, fixed), prev, prev_ok), bit)
+                    for st, bit in starts if st is not None]
+                f, bit = min(tried, key=lambda c: self._severity(c[0], prev_ok))
+                f.bits = found | REINIT | bit | (f.bits | FAILED if f.bits else 0)
             elif found:
-                f.bits |= FAILED
+                f.bits |= FAILED | (REDETECTED if detected else 0)
+            elif detected:
+                f.bits |= REDETECTED
             out.append(f)
             prev, prev_grey, prev_ok = f.landmarks, grey, not f.bits & FAILED
             if prev_ok:
                 last_good = f.landmarks
+                self._accept(f)
         rep.step(1.0, "tracked")
         return self._result(out, start, time.perf_counter() - t0)
 
@@ -438,58 +410,3 @@ class Tracker:
             converged=np.array([f.converged for f in out], bool),
             annotated=np.array([f.annotated for f in out], bool),
             thresholds=self.thresholds, seconds=float(seconds))
-
-
-# ----------------------------------------------------------------------------- review
-_REASONS = ((FAILED, "failed"), (HIGH_ERROR, "high error"), (OUTLIER, "outlier shape"),
-            (JUMP, "jump"), (REINIT, "re-initialised"), (RETRIED, "retried"))
-
-
-def suggest_frames(track_arrays: Mapping[str, np.ndarray], k: int = 20, *,
-                   thresholds: Thresholds | None = None, include_annotated: bool = False,
-                   min_gap: int = 0) -> list[tuple[int, str, float]]:
-    """Frames worth review, most suspicious first: ``[(frame, reason, score)]``.
-
-    ``score`` = the largest ratio value / threshold over ``error``, ``mahalanobis`` and
-    ``jump`` (bounds from ``thresholds``, else the track's ``thresholds`` array, else robust
-    ones from the track itself: median + 5 x 1.4826 MAD), + 1 for a FAILED frame, inf for a
-    diverged fit (NaN error). ``reason`` names the frame's flags, or for an unflagged frame the
-    measure nearest its bound. Annotated frames are left out unless ``include_annotated``;
-    ``min_gap`` > 0 keeps the suggestions at least that many frames apart. Frames scoring 0
-    are never suggested.
-    """
-    frames = np.asarray(track_arrays["frames"], np.int64)
-    n = len(frames)
-    flags = np.asarray(track_arrays.get("flags", np.zeros(n)), np.int64)
-    annotated = np.asarray(track_arrays.get("annotated", np.zeros(n)), bool)
-    names = ("error", "mahalanobis", "jump")
-    bounds = thresholds.as_array() if thresholds is not None else np.asarray(
-        track_arrays.get("thresholds", [np.nan] * 3), float)
-    ratios = np.zeros((n, 3))
-    for j, name in enumerate(names):
-        v = np.asarray(track_arrays.get(name, np.full(n, np.nan)), float)
-        t = bounds[j]
-        if not (np.isfinite(t) and t > 0):
-            fin = v[np.isfinite(v)]
-            if len(fin) < 3:
-                continue
-            med = float(np.median(fin))
-            t = med + 5 * 1.4826 * float(np.median(np.abs(fin - med))) + 1e-9
-        ratios[:, j] = np.nan_to_num(v / t, nan=0.0)
-        if name == "error":
-            ratios[np.isnan(v) & ~annotated, j] = np.inf
-    score = ratios.max(axis=1) + ((flags & FAILED) > 0)
-    out: list[tuple[int, str, float]] = []
-    for idx in np.argsort(-score, kind="stable"):
-        if len(out) >= k or not score[idx] > 0:
-            break
-        if annotated[idx] and not include_annotated:
-            continue
-        if min_gap and any(abs(int(frames[idx]) - f) < min_gap for f, _, _ in out):
-            continue
-        why = [lab for bit, lab in _REASONS if flags[idx] & bit]
-        if not why:
-            j = int(np.argmax(ratios[idx]))
-            why = [f"{names[j]} at {ratios[idx, j]:.0%} of its bound"]
-        out.append((int(frames[idx]), ", ".join(why), float(score[idx])))
-    return out

@@ -1,9 +1,15 @@
 """``workbench track``: track a project's media with its model, in worker processes or on a
-Dask cluster, resuming what is stored.
+Dask cluster (an existing scheduler, or a LocalCluster started for the run), resuming what is
+stored.
+
+Before tracking it prints what it resumes (``N media done, M chunks to go``); media that cannot
+be read (missing, not a video, shortened since import) or fail while tracking are named in the
+summary (``FAILED ...``) while the others are tracked, and the exit status is then 1.
 """
 from __future__ import annotations
 
 import json
+import sys
 
 from workbench.cli.common import CommandError, progress_bar
 
@@ -17,10 +23,15 @@ def add_track(sub) -> None:
                     help="track this media (repeatable; default every media of the "
                          "model's talker)")
     tr.add_argument("--model", help="model name or id (default the latest stored)")
-    tr.add_argument("--workers", type=int, default=1,
-                    help="parallel processes (default 1; not used with --scheduler)")
-    tr.add_argument("--scheduler", metavar="ADDRESS",
-                    help="run the tasks on this Dask distributed scheduler instead")
+    tr.add_argument("--workers", type=int,
+                    help="parallel processes (default 1; with --dask local the cluster's "
+                         "workers, default 2; not used with --scheduler)")
+    where = tr.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the tasks on this Dask distributed scheduler instead")
+    where.add_argument("--dask", choices=["local"],
+                       help="run the tasks on a Dask LocalCluster started for the run "
+                            "(--workers single-threaded processes)")
     tr.add_argument("--chunk-frames", type=int,
                     help="frames per task and resume unit (default 1000)")
     tr.add_argument("--force", action="store_true", help="re-track media already tracked")
@@ -31,14 +42,25 @@ def add_track(sub) -> None:
     tr.set_defaults(func=cmd_track)
 
 
+def _say_plan(plan: dict, stream) -> None:
+    gone = f"; unreadable: {', '.join(plan['unreadable'])}" if plan["unreadable"] else ""
+    part = f" ({plan['partial']} partly)" if plan["partial"] else ""
+    print(f"{plan['done']} media done, {plan['chunks']} chunks to go{part}: "
+          f"{plan['frames']} frames of {plan['media']} media, thresholds {plan['thresholds']}"
+          f"{gone}", file=stream, flush=True)
+
+
 def cmd_track(args) -> int:
     from core.tracking import TrackError, run_batch
 
     settings = {"chunk_frames": args.chunk_frames} if args.chunk_frames else None
+    scheduler = "local" if args.dask == "local" else args.scheduler
+    stream = sys.stderr if args.json else sys.stdout
     try:
         summary = run_batch(args.project, media=args.media, model=args.model,
-                            settings=settings, workers=args.workers, scheduler=args.scheduler,
-                            force=args.force, progress=progress_bar(args))
+                            settings=settings, workers=args.workers, scheduler=scheduler,
+                            force=args.force, progress=progress_bar(args),
+                            on_plan=lambda plan: _say_plan(plan, stream))
     except TrackError as exc:
         raise CommandError(str(exc)) from None
     if args.suggest:
@@ -57,13 +79,18 @@ def cmd_track(args) -> int:
         tot = summary["totals"]
         print(f"model {summary['model']}: {tot['frames']} frames of {tot['media_tracked']} media "
               f"in {tot['tracking_wall_seconds']} s ({tot['fps']} frames/s, "
-              f"{summary['workers']} workers), {tot['flagged_frames']} flagged; skipped "
-              f"{tot['media_skipped']} already tracked")
+              f"{summary['workers']} workers"
+              f"{' on ' + summary['scheduler'] if summary['scheduler'] else ''}), "
+              f"{tot['flagged_frames']} flagged; skipped {tot['media_skipped']} already "
+              f"tracked, {tot['media_failed']} failed")
         for name, m in summary["media"].items():
             print(f"  {name:<12} {m['frames']:6d} frames {m['fps']:8.1f} fps  "
                   f"flagged {m['flagged_frames']:4d}  mean error {m['mean_error']}")
             for sg in m.get("suggested", []):
                 print(f"      review frame {sg['frame']:5d}: {sg['why']} ({sg['score']:.2f})")
         for e in summary["errors"]:
-            print(f"  error: {e['media']} {e['start']}-{e['stop']}: {e['error']}")
+            print(f"  FAILED {e['media']} frames {e['start']}-{e['stop']}: {e['error']}")
+    if summary["failed"]:
+        print(f"{len(summary['failed'])} media failed: {', '.join(summary['failed'])}",
+              file=sys.stderr)
     return 1 if summary["errors"] else 0

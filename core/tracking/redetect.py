@@ -1,0 +1,70 @@
+"""Finding the face again: starting shapes for the tracker from OpenCV's Haar face box.
+
+A lost frame (every check failed, no annotated frame near) and a media's first frame without
+any annotated frame are started from the model's scheme template placed in the frame's Haar
+face box (:func:`core.shape.placement.detect_faces` and :func:`core.shape.placement.place_template`,
+the placement the Annotate view uses for a first shape: ~6 px mean from hand points on GRID,
+within the AAM fit's reach). :class:`core.tracking.Tracker` fits each candidate and keeps the
+one its own checks like best.
+
+Shapes are ``(n_points, 2)`` float image pixels, x then y; boxes ``(x, y, w, h)`` pixels.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from core.model.face_model import FaceModel
+from core.shape.landmarks import SchemeError
+from core.shape.placement import detect_faces, load_template
+
+__all__ = ["face_box_starts", "template_for"]
+
+
+def template_for(model: FaceModel):
+    """The shipped face template of the model's scheme (:func:`load_template`), or None when
+    the model has no scheme or no template ships for it (then nothing is re-detected)."""
+    if model.scheme is None:
+        return None
+    try:
+        t = load_template(model.scheme)
+    except SchemeError:
+        return None
+    return t if len(t.points) == model.n_points else None
+
+
+def face_box_starts(image: np.ndarray, model: FaceModel, *, near: np.ndarray | None = None,
+                    max_faces: int = 1) -> list[np.ndarray]:
+    """Start shapes from the Haar face boxes of ``image``.
+
+    Parameters
+    ----------
+    image : (H, W, 3) uint8 RGB (or (H, W) grey).
+    model : the face model (its scheme picks the template).
+    near : optional (n_points, 2) px, e.g. the last good landmarks: boxes whose centre is
+        nearest their centre come first (default: the largest box first), and only boxes of
+        0.6-1.8x their width are searched (the whole range again if none is found).
+    max_faces : at most this many boxes are used.
+
+    Returns
+    -------
+    list of (n_points, 2) float px, the template placed in each box (empty when the detector
+    finds no face or the scheme has no template).
+    """
+    tmpl = template_for(model)
+    if tmpl is None:
+        return []
+    known = near is not None and np.isfinite(near).all()
+    boxes = np.zeros((0, 4))
+    if known:
+        width = float(np.ptp(np.asarray(near, float)[:, 0]))
+        if width > 8:
+            boxes = detect_faces(image, sizes=(0.6 * width, 1.8 * width))
+    if not len(boxes):
+        boxes = detect_faces(image)
+    if not len(boxes):
+        return []
+    if known:
+        c = np.asarray(near, float).mean(axis=0)
+        centres = boxes[:, :2] + boxes[:, 2:] / 2
+        boxes = boxes[np.argsort(np.linalg.norm(centres - c, axis=1), kind="stable")]
+    return [tmpl.in_box(b) for b in boxes[: max(int(max_faces), 1)]]

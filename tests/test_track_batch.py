@@ -1,0 +1,163 @@
+"""Batch tracking of real GRID clips (core.tracking.batch, ``workbench track``): a run killed
+with SIGKILL resumes and ends with every frame tracked exactly once; a corrupt clip is named
+while the others are tracked; the same tasks on a Dask LocalCluster started by the command.
+
+The project: 11 clips of sample_data/grid-s1 (GRID corpus, Cooke et al. 2006, CC BY 4.0), a
+model trained on the 16 hand-corrected reference frames of 8 of them
+(sample_data/grid-s1-reference); the tracked clips are three others (75 frames each).
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from core.model import FaceModel
+from core.shape import get_scheme, project_training_data, read_pts
+from core.store import Project
+from core.tracking import TrackSettings, load_track, mean_pose_start
+from core.tracking.batch import _starts
+from workbench.cli import main as cli_main
+
+ROOT = Path(__file__).resolve().parents[1]
+CLIPS, REF = ROOT / "sample_data" / "grid-s1", ROOT / "sample_data" / "grid-s1-reference"
+TRAIN = ["bbal7s", "bbas2p", "bgbbzn", "bwaa1s", "bwbn4p", "bwim6p", "lbid2n", "lbij6n"]
+TRACK = ["bbaf3s", "bbizzn", "lrarzn"]
+N = 75                                                    # frames per clip
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("grid") / "project"
+    with Project.create(d) as p:
+        for c in TRAIN + TRACK:
+            p.add_video(CLIPS / f"{c}.mpg", c, attributes={"source": "s1", "recording": True})
+        p.set_many_landmarks([(c, int(f.stem.split("_f")[1]), read_pts(f)) for c in TRAIN
+                              for f in sorted(REF.glob(f"{c}_f*.pts"))], provenance="manual")
+        scheme = get_scheme("ibug68")
+        images, shapes, names, _ = project_training_data(p, scheme, source="s1")
+        p.add_model(FaceModel.train(images, shapes, scheme=scheme, names=names), "ref-16")
+    return d
+
+
+def _copy(base: Path, tmp_path: Path) -> Path:
+    d = tmp_path / "p"
+    shutil.copytree(base, d)
+    return d
+
+
+def _rows_per_frame(d: Path, name: str) -> np.ndarray:
+    """How many track rows cover each frame of a media."""
+    with Project.open(d) as p:
+        n = np.zeros(p.get_media(name).n_frames, int)
+        for t in p.tracks(name):
+            n[t.settings["start"]:t.settings["stop"]] += 1
+    return n
+
+
+def _check_tracked_once(d: Path, names) -> None:
+    with Project.open(d) as p:
+        for name in names:
+            assert (_rows_per_frame(d, name) == 1).all(), name
+            a = load_track(p, name)
+            assert np.array_equal(a["frames"], np.arange(N))
+            assert np.isfinite(a["landmarks"]).all()
+            assert p.annotated_frames(name, "predicted").tolist() == list(range(N))
+
+
+def test_fallback_starts_are_the_mean_pose_of_the_other_media(base):
+    with Project.open(base) as p:
+        model = p.load_model(p.models()[-1])
+        st = _starts(p, model, [p.get_media(n) for n in ("bbal7s", "bbaf3s")])
+        rows = [(r.media_id, r.points) for r in p.iter_landmarks(kind="user")]
+        own = p.get_media("bbal7s").id
+        others = mean_pose_start(model, [q for i, q in rows if i != own])
+        every = mean_pose_start(model, [q for _, q in rows])
+    ann, fb = st["bbal7s"]
+    assert sorted(ann) == [4, 27] and np.allclose(fb, others)
+    assert st["bbaf3s"][0] == {} and np.allclose(st["bbaf3s"][1], every)
+    assert not np.allclose(others, every)
+
+
+def test_a_killed_batch_resumes_and_tracks_every_frame_once(base, tmp_path, capsys):
+    d = _copy(base, tmp_path)
+    cmd = [sys.executable, "-m", "workbench", "track", str(d), "--workers", "2",
+           "--chunk-frames", "25", "-q"] + [a for n in TRACK for a in ("--media", n)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    stored, t0 = 0, time.monotonic()
+    try:
+        while stored == 0 and proc.poll() is None and time.monotonic() - t0 < 120:
+            time.sleep(0.05)
+            with Project.open(d) as p:
+                stored = len(p.tracks())
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)                # the command and its workers
+        out = proc.communicate()[0]
+    assert stored >= 1, out
+    assert "0 media done, 9 chunks to go: 225 frames of 3 media" in out
+    with Project.open(d) as p:
+        done = len(p.tracks())
+    assert 1 <= done < 9, "killed after its first chunk, before the last"
+    rc = cli_main(["track", str(d), "--chunk-frames", "25", "-q", "--json"]
+                  + [a for n in TRACK for a in ("--media", n)])
+    cap = capsys.readouterr()
+    assert rc == 0
+    assert "3 media, thresholds stored" in cap.err
+    summary = json.loads(cap.out)
+    assert summary["totals"]["chunks"] == 9 - done and summary["errors"] == []
+    assert summary["totals"]["frames"] == 225 - 25 * done
+    _check_tracked_once(d, TRACK)
+    rc = cli_main(["track", str(d), "-q"] + [a for n in TRACK for a in ("--media", n)])
+    assert rc == 0 and "3 media done, 0 chunks to go" in capsys.readouterr().out
+
+
+def test_a_corrupt_clip_is_named_while_the_others_are_tracked(base, tmp_path, capsys):
+    d = _copy(base, tmp_path)
+    raw = (CLIPS / "lgaz8p.mpg").read_bytes()
+    shortened, garbage = tmp_path / "shortened.mpg", tmp_path / "garbage.mpg"
+    shortened.write_bytes(raw)
+    garbage.write_bytes(np.random.default_rng(0).integers(0, 256, 50_000, np.uint8).tobytes())
+    with Project.open(d) as p:
+        p.add_video(shortened, "shortened", attributes={"source": "s1"})
+        p.add_media_record("garbage", kind="video", path=garbage, n_frames=N, fps=25.0,
+                           width=360, height=288, attributes={"source": "s1"})
+    shortened.write_bytes(raw[: len(raw) // 3])             # truncated after the import
+    rc = cli_main(["track", str(d), "-q", "--media", "bbaf3s", "--media", "shortened",
+                   "--media", "garbage"])
+    cap = capsys.readouterr()
+    assert rc == 1
+    assert "unreadable: shortened, garbage" in cap.out
+    assert "FAILED shortened frames 0-75" in cap.out and "truncated" in cap.out
+    assert "FAILED garbage frames 0-75" in cap.out and "not a readable video" in cap.out
+    assert "2 media failed: garbage, shortened" in cap.err
+    _check_tracked_once(d, ["bbaf3s"])
+    with Project.open(d) as p:
+        assert p.tracks("shortened") == [] and p.tracks("garbage") == []
+
+
+def test_the_dask_path_on_a_local_cluster(base, tmp_path, capsys):
+    pytest.importorskip("distributed")
+    d = _copy(base, tmp_path)
+    with Project.open(d) as p:                              # the thresholds of a stored run
+        p.add_track("lrarzn", {"frames": np.zeros(0, np.int64)}, model=p.models()[-1],
+                    settings={**TrackSettings().to_dict(),
+                              "thresholds": {"error": 30.0, "mahalanobis": 200.0,
+                                             "jump": 20.0}, "start": 0, "stop": 0})
+    rc = cli_main(["track", str(d), "--dask", "local", "--workers", "2", "--json", "-q",
+                   "--media", "bbaf3s", "--media", "bbizzn"])
+    cap = capsys.readouterr()
+    out = json.loads(cap.out)
+    assert rc == 0 and out["errors"] == [], out["errors"]
+    assert out["scheduler"].startswith("tcp://") and out["workers"] == 2
+    assert out["thresholds"]["error"] == 30.0 and "thresholds stored" in cap.err
+    assert out["totals"]["frames"] == 2 * N
+    _check_tracked_once(d, ["bbaf3s", "bbizzn"])
