@@ -163,7 +163,8 @@ def project_training_data(project, scheme: Scheme, rep: Reporter | None = None,
     if source == "auto":
         source = default_training_source(project)
     media = {m.id: m for m in project.media() if source is None or media_source(m) == source}
-    held = {i for i, m in media.items() if (m.attributes or {}).get("split") == "test"}
+    held = {i for i, m in media.items()
+            if (getattr(m, "attributes", None) or {}).get("split") == "test"}
     rows = [r for r in project.iter_landmarks(kind="user") if r.media_id in media]
     images, shapes, names = [], [], []
     skipped = {"unplaced points": 0, "another scheme": 0,

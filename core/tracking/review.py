@@ -7,8 +7,7 @@ from typing import Mapping
 
 import numpy as np
 
-from core.tracking.settings import (FAILED, HIGH_ERROR, JUMP, OUTLIER, REINIT, RETRIED,
-                                    Thresholds)
+from core.tracking.settings import FAILED, HIGH_ERROR, JUMP, OUTLIER, REINIT, RETRIED, Thresholds
 
 __all__ = ["suggest_frames"]
 
