@@ -146,8 +146,8 @@ def test_a_grey_block_over_the_mouth_is_flagged(sample, setup):
 
 def test_mahalanobis_flags_an_absurd_shape(sample, setup):
     model, thr, tracker = setup
-    k = tracker.fitter.n_shape                        # the modes fitted (all, by default)
-    assert k == model.shape.n_modes
+    k = tracker.fitter.n_shape                        # the modes fitted (90% of the variance)
+    assert k == tracker.settings.n_shape(model) and 1 <= k <= model.shape.n_modes
     scale = thr.stats["mahalanobis_scale"]            # held-out spread / training spread
     assert scale >= 1.0
     assert thr.mahalanobis == pytest.approx(scale * chi2_quantile(0.999, k), rel=1e-3)

@@ -35,7 +35,7 @@ def tracked(tmp_path_factory):
 
 @pytest.fixture
 def window(tracked, open_window):
-    win = open_window(tracked)
+    win = open_window(tracked, size=(1400, 900))   # wide enough that hints never wrap
     win.tabs.setCurrentWidget(win.views["Track"])
     win.session.set_media(win.session.project.get_media("s001"))
     return win

@@ -56,7 +56,7 @@ class TrackSettings:
     chunk_frames: int = 1000
     perturbations: int = 2
     seed: int = 0
-    shape_variance: float | None = None
+    shape_variance: float | None = 0.9
     error_rise: float | None = 2.0
     redetect: bool = True
     calibration_runs: int = 24

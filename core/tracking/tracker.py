@@ -15,14 +15,15 @@ Per frame (:meth:`Tracker.track`)
   frame's Haar face box (:mod:`core.tracking.redetect`) and from ``fallback``
   (:mod:`core.tracking.batch`: the mean shape at the mean pose of the annotated frames of the
   talker's other media), and the better fit is kept (REDETECTED when it is the face box's).
-* **Shape modes fitted**: all of the model's by default (``TrackSettings.shape_variance`` None);
-  a fraction there fits only the leading modes explaining it, at least ``MIN_SHAPE_MODES``.
-  Measured on the 40 GRID reference frames (``bench.bench_track_real``, model of 80 dlib
-  frames): all 21 modes 0.95 px mean, 1.12 px on the lips; the 5 modes of 85% 0.95 / 1.20 px.
-  (All modes diverged, 39 px, until the fitter's per-vertex Jacobians were weighted by the
-  triangles' areas: a sliver triangle on the jaw threw its vertices off.) A fit that stops at
-  the iteration cap with a larger residual than its start's is replaced by its start
-  (:func:`fit_no_worse`).
+* **Shape modes fitted**: the leading modes explaining ``TrackSettings.shape_variance`` (0.9)
+  of the model's shape variance, at least ``MIN_SHAPE_MODES`` (None: all). Measured on the 40
+  GRID reference frames (``bench.bench_track_real``, a model of 80 dlib frames, 21 modes):
+  the 9 modes of 90% end 0.97 px from the hand points, 1.17 px on the lips, 29 frames of the
+  20 clips flagged, 199 frames/s per clip; all 21 modes 0.95 / 1.12 px, 64 flagged, 150
+  frames/s (the trailing modes of a few dozen noisy shapes mostly fit noise and make more
+  fits look unusual). All modes diverged (39 px) until the fitter's per-vertex Jacobians were
+  weighted by the triangles' areas. A fit that stops at the iteration cap with a larger
+  residual than its start's is replaced by its start (:func:`fit_no_worse`).
 * **Failure detection** on each fit: ``error`` = ``FitResult.errors[-1]`` (RMS grey-level
   residual at the final shape after the best appearance fit) above ``Thresholds.error``, or
   above both ``TrackSettings.error_rise`` (2) x the median residual of the last 25 accepted
