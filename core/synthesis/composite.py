@@ -10,8 +10,8 @@ shorter than the utterance is played forward then backward (0, 1, ..., m-1, m-2,
 ...): no jump, no frozen frame.
 
 The face is blended with a feathered edge (:func:`feather_alpha`): the warped mask eroded by
-``feather`` px and blurred with a Gaussian of that sigma, so the hull of the landmarks does not
-show as a seam; ``feather=0`` pastes it hard, as the paper's face-on-black renders do.
+``feather`` + 3 px and blurred with a Gaussian of sigma ``feather``, so the hull of the
+landmarks does not show as a seam; ``feather=0`` pastes it hard, as the paper's face-on-black renders do.
 
 Which sentence: the one asked for (e.g. a held-out sentence, to show the original and the
 synthesis of the same words side by side), else the shortest training sentence at least as
@@ -40,14 +40,17 @@ def pingpong_index(m: int, n: int) -> np.ndarray:
 
 def feather_alpha(mask: np.ndarray, feather: float) -> np.ndarray:
     """``(H, W)`` float32 alpha in [0, 1] from the face ``mask`` (H, W) bool: eroded by
-    ``round(feather)`` px then blurred with sigma ``feather`` px (0: the mask as it is), so it
-    is 0 outside the mask and reaches 1 about ``2 * feather`` px inside the edge."""
+    ``round(feather) + 3`` px then blurred with sigma ``feather`` px (0: the mask as it is), so
+    it is 0 outside the mask, under 0.05 on its edge, and reaches 1 about ``3 * feather + 3`` px
+    inside it. The extra 3 px keep out the warp's outermost pixels, which mix in the reference
+    frame's border: with an erosion of ``feather`` alone they drew a thin dark line along the
+    top of the brows on GRID composites."""
     a = mask.astype(np.float32)
     if feather <= 0:
         return a
-    r = max(1, int(round(feather)))
+    r = max(1, int(round(feather))) + 3
     a = cv2.erode(a, np.ones((2 * r + 1, 2 * r + 1), np.uint8))
-    return cv2.GaussianBlur(a, (0, 0), float(feather))
+    return cv2.GaussianBlur(a, (0, 0), float(feather)) * mask    # nothing outside the face
 
 
 @dataclass(eq=False)
