@@ -67,3 +67,46 @@ def test_holm_and_dunn():
     assert pairs[("a", "c")].p == pytest.approx(2 * stats.norm.sf(10 / np.sqrt(8)))
     assert pairs[("a", "b")].p_holm == pytest.approx(min(1, 2 * pairs[("a", "b")].p))
     assert pairs[("a", "c")].p_holm == pytest.approx(3 * pairs[("a", "c")].p)
+
+
+def _write(path, rows, header="viewer,stimulus,condition,sentence,rating"):
+    path.write_text(header + "\n" + "\n".join(",".join(map(str, r)) for r in rows) + "\n")
+    return path
+
+
+def test_ratings_from_csv_give_table_2_and_table_3(tmp_path):
+    from core.viewing import condition_table, paired_table, read_ratings_csv
+
+    rows, k = [], 0
+    a = {"v1": [30, 25, 40, 22, 35], "v2": [20, 21, 22, 23, 24]}
+    b = {"v1": [35, 25, 44, 30, 38], "v2": [30, 31, 20, 33, 34]}
+    for v in ("v1", "v2"):
+        for i in range(5):
+            for cond, val in (("unsmoothed", a[v][i]), ("smoothed", b[v][i])):
+                k += 1
+                rows.append((v, f"st{k}", cond, f"s{i}", val))
+    ratings = read_ratings_csv(_write(tmp_path / "r.csv", rows))
+    assert len(ratings) == 20
+    t2 = paired_table(ratings)
+    ref = stats.wilcoxon(np.subtract(b["v1"], a["v1"]), zero_method="wilcox")
+    assert t2["v1"].N == 5 and t2["v1"].n == 4 and t2["v1"].p == pytest.approx(ref.pvalue)
+    assert t2["v2"].n == 5 and t2["v2"].W == 1.0    # one negative difference, the smallest: rank 1
+    t3 = condition_table(ratings)
+    assert [c.condition for c in t3.conditions] == ["unsmoothed", "smoothed"]
+    ref = stats.kruskal(a["v1"] + a["v2"], b["v1"] + b["v2"])
+    assert t3.H == pytest.approx(ref.statistic) and t3.p == pytest.approx(ref.pvalue)
+
+
+@pytest.mark.parametrize("rows,header,message", [
+    ([("v1", "s1", "N=1", "x", 51)], None, "r.csv:2: rating 51 is outside 1-50"),
+    ([("v1", "s1", "N=1", "x", "good")], None, "r.csv:2: rating 'good' is not a number"),
+    ([("v1", "s1", "N=1", "x", 3), ("v1", "s1", "N=1", "x", 4)], None,
+     "r.csv:3: viewer v1 rated stimulus s1 twice (first on line 2)"),
+    ([("v1", "s1", "x", 3)], "viewer,stimulus,sentence,rating", "missing column condition"),
+])
+def test_bad_ratings_files_are_named_with_the_line(tmp_path, rows, header, message):
+    from core.viewing import RatingsError, read_ratings_csv
+
+    path = _write(tmp_path / "r.csv", rows, *(() if header is None else (header,)))
+    with pytest.raises(RatingsError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        read_ratings_csv(path)

@@ -9,4 +9,6 @@ from core._lazy import lazy_exports
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "statistics": ["WilcoxonResult", "wilcoxon_paired", "ConditionRanks", "KruskalResult",
                    "kruskal_conditions", "mean_rank_z", "DunnPair", "dunn_holm", "holm"],
+    "ratings": ["Rating", "RatingsError", "read_ratings_csv", "paired_table", "condition_table",
+                "COLUMNS", "RATING_RANGE"],
 })
