@@ -120,6 +120,47 @@ def test_a_killed_batch_resumes_and_tracks_every_frame_once(base, tmp_path, caps
     assert rc == 0 and "3 media done, 0 chunks to go" in capsys.readouterr().out
 
 
+def _children(pid: int) -> list[int]:
+    try:
+        return [int(x) for x in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except OSError:
+        return []
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
+def test_sigterm_stops_the_batch_and_its_workers_and_it_resumes(base, tmp_path, capsys):
+    d = _copy(base, tmp_path)
+    cmd = [sys.executable, "-m", "workbench", "track", str(d), "--workers", "2",
+           "--chunk-frames", "25", "-q"] + [a for n in TRACK for a in ("--media", n)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    stored, t0, workers = 0, time.monotonic(), set()
+    try:
+        while stored == 0 and proc.poll() is None and time.monotonic() - t0 < 120:
+            time.sleep(0.05)
+            workers |= set(_children(proc.pid))
+            with Project.open(d) as p:
+                stored = len(p.tracks())
+        workers |= set(_children(proc.pid))
+        proc.send_signal(signal.SIGTERM)                       # the command only
+        out = proc.communicate(timeout=60)[0]
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert stored >= 1 and proc.returncode == 130 and "interrupted" in out, out
+    assert workers, "the pool's worker processes were seen"
+    deadline = time.monotonic() + 15
+    while any(Path(f"/proc/{w}").exists() for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    alive = [w for w in workers if Path(f"/proc/{w}").exists()
+             and "spawn" in Path(f"/proc/{w}/cmdline").read_text(errors="replace")]
+    assert not alive, f"workers left running after SIGTERM: {alive}"
+    rc = cli_main(["track", str(d), "--chunk-frames", "25", "-q"]
+                  + [a for n in TRACK for a in ("--media", n)])
+    assert rc == 0
+    _check_tracked_once(d, TRACK)
+
+
 def test_a_corrupt_clip_is_named_while_the_others_are_tracked(base, tmp_path, capsys):
     d = _copy(base, tmp_path)
     raw = (CLIPS / "lgaz8p.mpg").read_bytes()

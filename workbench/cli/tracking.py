@@ -5,11 +5,17 @@ stored.
 Before tracking it prints what it resumes (``N media done, M chunks to go``); media that cannot
 be read (missing, not a video, shortened since import) or fail while tracking are named in the
 summary (``FAILED ...``) while the others are tracked, and the exit status is then 1.
+
+SIGTERM (``kill``, a session closing) stops it as Ctrl+C does: the running chunks finish and
+are stored, the worker processes exit with it (none is left running), the next run resumes.
 """
 from __future__ import annotations
 
+import contextlib
 import json
+import signal
 import sys
+import threading
 
 from workbench.cli.common import CommandError, progress_bar
 
@@ -50,6 +56,25 @@ def _say_plan(plan: dict, stream) -> None:
           f"{gone}", file=stream, flush=True)
 
 
+@contextlib.contextmanager
+def _terminate_as_interrupt():
+    """SIGTERM raises KeyboardInterrupt in the main thread while the block runs, so the batch's
+    clean-up (the pool shut down after its running chunks) runs instead of the process dying
+    with its spawned workers left behind."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(_signum, _frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
 def cmd_track(args) -> int:
     from core.tracking import TrackError, run_batch
 
@@ -57,10 +82,11 @@ def cmd_track(args) -> int:
     scheduler = "local" if args.dask == "local" else args.scheduler
     stream = sys.stderr if args.json else sys.stdout
     try:
-        summary = run_batch(args.project, media=args.media, model=args.model,
-                            settings=settings, workers=args.workers, scheduler=scheduler,
-                            force=args.force, progress=progress_bar(args),
-                            on_plan=lambda plan: _say_plan(plan, stream))
+        with _terminate_as_interrupt():
+            summary = run_batch(args.project, media=args.media, model=args.model,
+                                settings=settings, workers=args.workers, scheduler=scheduler,
+                                force=args.force, progress=progress_bar(args),
+                                on_plan=lambda plan: _say_plan(plan, stream))
     except TrackError as exc:
         raise CommandError(str(exc)) from None
     if args.suggest:
