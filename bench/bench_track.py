@@ -165,15 +165,12 @@ def main() -> None:
 
 def _codebooks(root: Path) -> dict:
     """The codebook from tracks and from the truth, each evaluated on the held-out sentences."""
-    from core.synthesis import build_project_codebook, evaluate, synthesis_inputs
+    from core.synthesis import build_project_codebook, evaluate
 
-    model = synthesis_inputs(root).model if (root / "codebook.npz").exists() else None
     out = {}
     for mode in ("tracked", "truth"):
-        cb = build_project_codebook(root, landmarks=mode)
-        if model is None:
-            from core.model import FaceModel
-            model = FaceModel.load(root / "model.npz")
+        cb = build_project_codebook(root, landmarks=mode)     # on the sample's model.npz
+        model = FaceModel.load(root / "model.npz")
         ev = evaluate(cb, model, project_dir=root, n_values=(3,))
         row = ev.rows["N=3"]
         out[mode] = {"landmarks_source": cb.settings["landmarks_source"],

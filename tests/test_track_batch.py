@@ -87,21 +87,36 @@ def test_fallback_starts_are_the_mean_pose_of_the_other_media(base):
     assert not np.allclose(others, every)
 
 
-def test_a_killed_batch_resumes_and_tracks_every_frame_once(base, tmp_path, capsys):
-    d = _copy(base, tmp_path)
+def _track_until_first_chunk(d: Path, seen: set | None = None):
+    """``workbench track`` (2 workers, chunks of 25 frames) in its own session, polled until
+    its first chunk is stored (at most 2 minutes): (process, chunks stored). ``seen``
+    collects the process's children meanwhile."""
     cmd = [sys.executable, "-m", "workbench", "track", str(d), "--workers", "2",
            "--chunk-frames", "25", "-q"] + [a for n in TRACK for a in ("--media", n)]
     proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     stored, t0 = 0, time.monotonic()
+    while stored == 0 and proc.poll() is None and time.monotonic() - t0 < 120:
+        time.sleep(0.05)
+        if seen is not None:
+            seen |= set(_children(proc.pid))
+        with Project.open(d) as p:
+            stored = len(p.tracks())
+    return proc, stored
+
+
+def _children(pid: int) -> list[int]:
     try:
-        while stored == 0 and proc.poll() is None and time.monotonic() - t0 < 120:
-            time.sleep(0.05)
-            with Project.open(d) as p:
-                stored = len(p.tracks())
-    finally:
-        os.killpg(proc.pid, signal.SIGKILL)                # the command and its workers
-        out = proc.communicate()[0]
+        return [int(x) for x in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except OSError:
+        return []
+
+
+def test_a_killed_batch_resumes_and_tracks_every_frame_once(base, tmp_path, capsys):
+    d = _copy(base, tmp_path)
+    proc, stored = _track_until_first_chunk(d)
+    os.killpg(proc.pid, signal.SIGKILL)                    # the command and its workers
+    out = proc.communicate()[0]
     assert stored >= 1, out
     assert "0 media done, 9 chunks to go: 225 frames of 3 media" in out
     with Project.open(d) as p:
@@ -120,27 +135,12 @@ def test_a_killed_batch_resumes_and_tracks_every_frame_once(base, tmp_path, caps
     assert rc == 0 and "3 media done, 0 chunks to go" in capsys.readouterr().out
 
 
-def _children(pid: int) -> list[int]:
-    try:
-        return [int(x) for x in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
-    except OSError:
-        return []
-
-
 @pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
 def test_sigterm_stops_the_batch_and_its_workers_and_it_resumes(base, tmp_path, capsys):
     d = _copy(base, tmp_path)
-    cmd = [sys.executable, "-m", "workbench", "track", str(d), "--workers", "2",
-           "--chunk-frames", "25", "-q"] + [a for n in TRACK for a in ("--media", n)]
-    proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    stored, t0, workers = 0, time.monotonic(), set()
+    workers: set = set()
+    proc, stored = _track_until_first_chunk(d, workers)
     try:
-        while stored == 0 and proc.poll() is None and time.monotonic() - t0 < 120:
-            time.sleep(0.05)
-            workers |= set(_children(proc.pid))
-            with Project.open(d) as p:
-                stored = len(p.tracks())
         workers |= set(_children(proc.pid))
         proc.send_signal(signal.SIGTERM)                       # the command only
         out = proc.communicate(timeout=60)[0]

@@ -26,6 +26,7 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
                    "landmark_track", "join_velocity_jumps", "DOMINANCE_ALPHA", "DOMINANCE_THETA",
                    "METRICS"],
     "utterance": ["Utterance", "compute_utterance", "reweight_codebook"],
-    "sources": ["SynthesisInputs", "synthesis_inputs", "codebook_model", "SourceError"],
+    "sources": ["SynthesisInputs", "synthesis_inputs", "codebook_model", "talker_frame_size",
+                "SourceError"],
     "composite": ["Backdrop", "talker_backdrop", "feather_alpha", "pingpong_index"],
 })

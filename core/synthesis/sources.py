@@ -15,16 +15,19 @@ codebook``):
 """
 from __future__ import annotations
 
-import hashlib
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["SynthesisInputs", "synthesis_inputs", "codebook_model", "SourceError"]
+__all__ = ["SynthesisInputs", "synthesis_inputs", "codebook_model", "talker_frame_size",
+           "SourceError"]
 
 
 class SourceError(ValueError):
-    """The project lacks what synthesis needs (the message names the file and the fix)."""
+    """The project lacks what synthesis needs (the message names the file and the fix);
+    ``tried``: what was looked at, for a caller with other candidates."""
+
+    tried: list[str] = []
 
 
 @dataclass(eq=False)
@@ -46,14 +49,6 @@ class SynthesisInputs:
         return (self.directory / "project.sqlite").exists()
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def codebook_model(directory, codebook) -> tuple[object, str, list[str]]:
     """``(model, source, notes)``: the model whose parameters the codebook holds.
 
@@ -61,6 +56,7 @@ def codebook_model(directory, codebook) -> tuple[object, str, list[str]]:
     to the project), ``PROJECT/model.npz``; the first with the codebook's numbers of shape and
     appearance parameters wins. :class:`SourceError` says what was tried."""
     from core.model.face_model import load_model
+    from core.synthesis.codebook import _sha256
 
     directory = Path(directory)
     k, K = codebook.n_shape, len(codebook.scale)
@@ -92,20 +88,28 @@ def codebook_model(directory, codebook) -> tuple[object, str, list[str]]:
             notes.append(f"{path.name} has changed since the codebook was built: rebuild the "
                          "codebook for faithful faces")
         return m, label, notes
-    raise SourceError(f"{directory}: no face model matches the codebook ({k} shape + {K - k} "
+    err = SourceError(f"{directory}: no face model matches the codebook ({k} shape + {K - k} "
                       f"appearance parameters): {'; '.join(tried)}. Train a model and rebuild "
                       "the codebook (workbench codebook).")
+    err.tried = tried
+    raise err
+
+
+def talker_frame_size(project, talker: str | None) -> tuple[int, int] | None:
+    """(H, W) of ``talker``'s media (any media when None) in an open project store, or None."""
+    from core.shape.dataset import media_source
+
+    media = [m for m in project.media() if talker is None or media_source(m) == talker]
+    return (int(media[0].height), int(media[0].width)) if media else None
 
 
 def _store_frame_size(directory: Path, talker: str | None):
-    from core.shape.dataset import media_source
     from core.store.project import Project
 
     if not Project.is_project(directory):
         return None
     with Project.open(directory) as p:
-        media = [m for m in p.media() if talker is None or media_source(m) == talker]
-    return (int(media[0].height), int(media[0].width)) if media else None
+        return talker_frame_size(p, talker)
 
 
 def synthesis_inputs(directory) -> SynthesisInputs:

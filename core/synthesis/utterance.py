@@ -9,7 +9,6 @@ job and tests call it directly.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -151,7 +150,7 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int = 3, contex
     if len(res) == 0:
         raise SynthError("the utterance is shorter than one frame")
     end = 0.9 if video else 0.97
-    pose, bgs, feather, backdrop = res.pose, None, 0.0, None
+    pose, bgs, feather, backdrop, bd = res.pose, None, 0.0, None, None
     if composite:
         from core.synthesis.composite import talker_backdrop
 
@@ -176,18 +175,13 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int = 3, contex
                 vfps = reader.info.fps or fps
                 idx = np.clip(np.round(res.times * vfps).astype(int), 0, len(reader) - 1)
                 stop = int(idx.max()) + 1
-                got = []
-                for i, fr in enumerate(reader.iter_frames(0, stop)):
-                    sub.step(i / stop, f"original frame {i + 1}/{stop}")
-                    got.append(fr)
+                if bd is not None and bd.sentence == sid and len(bd.frames) >= stop:
+                    got = bd.frames[:stop]          # the backdrop is this video, already read
+                else:
+                    got = []
+                    for i, fr in enumerate(reader.iter_frames(0, stop)):
+                        sub.step(i / stop, f"original frame {i + 1}/{stop}")
+                        got.append(fr)
             utt.original_frames, utt.original_index = np.stack(got), idx
     rep.step(1.0, f"{len(res)} frames")
     return utt
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()

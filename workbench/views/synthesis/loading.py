@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from core.synthesis.utterance import _sha256
 from workbench.jobs import error_text
 
 __all__ = ["NotReady", "read_codebook", "read_manifest", "match_model", "parameter_names",
@@ -51,49 +50,28 @@ def read_manifest(directory: Path) -> dict:
 
 
 def match_model(codebook, directory: Path, session_model) -> tuple[object, str, list[str]]:
-    """``(model, source, notes)``: the model the codebook's parameters belong to --
-    ``directory/model.npz``, else ``session_model`` (the store's latest), whichever has the
-    codebook's shape and appearance counts; ``notes`` are warnings for the user."""
-    from core.model import load_model
+    """``(model, source, notes)``: the model the codebook's parameters belong to -- the
+    stored model it names or ``directory/model.npz``
+    (:func:`core.synthesis.sources.codebook_model`), else ``session_model`` (the store's
+    latest) if it has the codebook's shape and appearance counts; ``notes`` are warnings for
+    the user."""
+    from core.synthesis.sources import SourceError, codebook_model
 
     cb = codebook
     k, K = cb.n_shape, len(cb.scale)
-    tried, notes = [], []
-    path = directory / MODEL_FILE
-    cands = []
-    named = cb.settings.get("model_file")
-    if named and named != MODEL_FILE and (directory / named).exists():
-        try:   # the stored model a talker's codebook was built on
-            cands.append((f"the project's model {cb.settings.get('model_name', named)}",
-                          load_model(directory / named)))
-        except Exception as exc:
-            tried.append(f"{named} is unreadable ({error_text(exc)})")
-    if path.exists():
-        try:
-            cands.append((f"{MODEL_FILE}", load_model(path)))
-        except Exception as exc:
-            tried.append(f"{path.name} is unreadable ({error_text(exc)})")
-    if session_model is not None:
-        cands.append(("the project's latest model", session_model))
-    model = source = None
-    for name, m in cands:
-        if m.shape.n_modes == k and m.shape.n_modes + m.appearance.n_modes == K:
-            model, source = m, name
-            break
-        tried.append(f"{name} has {m.shape.n_modes} + {m.appearance.n_modes} modes")
-    if model is None:
-        why = "; ".join(tried) or "no model.npz and no model in the project"
-        raise NotReady(f"No face model matches the codebook ({k} shape + {K - k} appearance "
-                       f"parameters): {why}. Train one and rebuild the codebook.")
-    want = cb.settings.get("model_sha256")
-    if source == MODEL_FILE and want:
-        try:
-            if _sha256(path) != want:
-                notes.append(f"{MODEL_FILE} has changed since the codebook was built: "
-                             "rebuild the codebook for faithful faces")
-        except OSError:
-            pass
-    return model, source, notes
+    try:
+        return codebook_model(directory, cb)
+    except SourceError as exc:
+        tried = list(exc.tried)
+    m = session_model
+    if m is not None and m.shape.n_modes == k and m.shape.n_modes + m.appearance.n_modes == K:
+        return m, "the project's latest model", []
+    if m is not None:
+        tried.append(f"the project's latest model has {m.shape.n_modes} + "
+                     f"{m.appearance.n_modes} modes")
+    why = "; ".join(tried) or "no model.npz and no model in the project"
+    raise NotReady(f"No face model matches the codebook ({k} shape + {K - k} appearance "
+                   f"parameters): {why}. Train one and rebuild the codebook.")
 
 
 def parameter_names(codebook) -> list[str]:
@@ -136,13 +114,10 @@ def sentence_video(manifest: dict, directory: Path, project, sid: str) -> Path |
 
 def talker_frame_size(project, codebook):
     """(H, W) of the codebook's talker's media in the project store, or None."""
-    from core.shape import media_source
+    from core.synthesis.sources import talker_frame_size as size_of
 
     talker = None if codebook is None else codebook.settings.get("talker")
-    if project is None or not talker:
-        return None
-    media = [m for m in project.media() if media_source(m) == talker]
-    return (int(media[0].height), int(media[0].width)) if media else None
+    return size_of(project, talker) if project is not None and talker else None
 
 
 def frame_size(manifest: dict):
