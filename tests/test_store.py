@@ -353,7 +353,7 @@ def test_version_1_project_gains_detected_and_accepted_landmarks(tmp_path, monke
             with pytest.raises(StoreError):
                 p.set_landmarks(1, 8, _pts(), provenance="detected")
     with Project.open(d) as p:
-        assert p.schema_version == 2
+        assert p.schema_version == store.SCHEMA_VERSION
         old = p.get_landmarks(1, 7)
         assert old.provenance == "corrected" and np.array_equal(old.points, _pts())
         p.set_landmarks(1, 8, _pts() + 1, provenance="detected", source="dlib")
@@ -489,3 +489,41 @@ def test_points_far_outside_the_frame_are_refused(tmp_path):
         near[0] = (-5.0, m.height + 3.0)
         p.set_landmarks(m.id, 0, near)
         assert p.get_landmarks(m.id, 0) is not None
+
+
+def test_version_2_project_gains_faces_and_viewing_tests(tmp_path, monkeypatch):
+    """A project of schema 2 opens with its landmarks and then stores faces and viewing tests;
+    a viewer cannot rate a stimulus twice, and a rated test cannot be redefined."""
+    from core.store.viewing_tests import StimulusRow
+    d = tmp_path / "proj"
+    with monkeypatch.context() as m:
+        m.setattr(store, "MIGRATIONS", store.MIGRATIONS[:2])
+        m.setattr(store, "SCHEMA_VERSION", 2)
+        with Project.create(d) as p:
+            p.set_landmarks(_clip(p).id, 7, _pts(), provenance="corrected")
+    with Project.open(d) as p:
+        assert p.schema_version == 3 and p.get_landmarks(1, 7) is not None
+        f = p.add_face("anna", {"mean_shape": np.ones((68, 2))}, source="anna.png")
+        assert p.get_face("anna") == f and p.face_arrays("anna")["mean_shape"].shape == (68, 2)
+        with pytest.raises(StoreError, match="already exists"):
+            p.add_face("anna", {"mean_shape": np.zeros((68, 2))})
+        stims = [StimulusRow("s1", "N=1", "bbaf2n", "stimuli/t/s1.mp4"),
+                 StimulusRow("s2", "random", "bbaf2n", "stimuli/t/s2.mp4")]
+        t = p.add_viewing_test("t", "naturalness", {"seed": 1}, stims)
+        assert t.version == 1
+        assert p.add_viewing_test("t", "naturalness", {"seed": 2}, stims,
+                                  replace=True).version == 2
+        p.start_session("t", "v1", 5, [["s2"], ["s1"]])
+        assert p.start_session("t", "v1", 99, [["s1"], ["s2"]]).seed == 5  # resumed, not redrawn
+        p.add_rating("t", "v1", "s2", 31.5, replays=1)
+        with pytest.raises(StoreError, match="already rated"):
+            p.add_rating("t", "v1", "s2", 20)
+        with pytest.raises(StoreError, match="no stimulus"):
+            p.add_rating("t", "v1", "s9", 20)
+        with pytest.raises(StoreError, match="outside 1-50"):
+            p.add_rating("t", "v1", "s1", 51)
+        with pytest.raises(StoreError, match="cannot be redefined"):
+            p.add_viewing_test("t", "naturalness", {}, stims, replace=True)
+    with Project.open(d) as p:  # committed: a new connection sees it
+        assert [(r.viewer, r.stimulus, r.rating, r.replays) for r in p.ratings("t")] == [
+            ("v1", "s2", 31.5, 1)]

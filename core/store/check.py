@@ -65,6 +65,8 @@ def _references(project) -> dict[str, list[str]]:
             f"track {t.id} of {names.get(t.media_id, t.media_id)!r}")
     for c in project.codebooks():
         refs.setdefault(c.arrays_hash, []).append(f"codebook {c.name!r}")
+    for f in project.faces():
+        refs.setdefault(f.arrays_hash, []).append(f"face {f.name!r}")
     return refs
 
 

@@ -43,12 +43,14 @@ from typing import Any, Callable, Iterable, Iterator
 import numpy as np
 
 from core.store.content import ProjectContent
+from core.store.faces import FaceStore
+from core.store.viewing_tests import ViewingTestStore
 from core.store.records import Media, StoreError
 
 __all__ = ["Project", "LandmarkSet", "FORMAT", "SCHEMA_VERSION", "MIGRATIONS", "OCCLUDED", "FIXED",
            "DB_NAME", "ARRAYS_DIR", "KINDS", "PROVENANCE_KIND", "BUSY_TIMEOUT_S", "CHUNK"]
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 DB_NAME, ARRAYS_DIR = "project.sqlite", "arrays"
 FORMAT = "talking-face-workbench project"
 OCCLUDED, FIXED = 1, 2
@@ -153,8 +155,40 @@ def _v1_to_v2(conn: sqlite3.Connection) -> None:
     conn.execute("ALTER TABLE landmarks_v2 RENAME TO landmarks")
 
 
+_V3 = """
+CREATE TABLE faces (id INTEGER PRIMARY KEY, name TEXT NOT NULL UNIQUE,
+  arrays_hash TEXT NOT NULL CHECK (length(arrays_hash) = 64), source TEXT NOT NULL DEFAULT '',
+  settings TEXT NOT NULL DEFAULT '{}', created REAL NOT NULL);
+CREATE TABLE viewing_tests (id INTEGER PRIMARY KEY, name TEXT NOT NULL UNIQUE,
+  design TEXT NOT NULL CHECK (design IN ('dscqs', 'naturalness')),
+  version INTEGER NOT NULL CHECK (version >= 1), definition TEXT NOT NULL,
+  created REAL NOT NULL);
+CREATE TABLE viewing_stimuli (test_id INTEGER NOT NULL REFERENCES viewing_tests(id)
+  ON DELETE CASCADE, stimulus TEXT NOT NULL, condition TEXT NOT NULL, sentence TEXT NOT NULL,
+  file TEXT NOT NULL, sha256 TEXT NOT NULL DEFAULT '', rendered REAL,
+  PRIMARY KEY (test_id, stimulus)) WITHOUT ROWID;
+CREATE TABLE viewing_sessions (test_id INTEGER NOT NULL REFERENCES viewing_tests(id)
+  ON DELETE CASCADE, viewer TEXT NOT NULL, seed INTEGER NOT NULL, trials TEXT NOT NULL,
+  started REAL NOT NULL, PRIMARY KEY (test_id, viewer)) WITHOUT ROWID;
+CREATE TABLE viewing_ratings (test_id INTEGER NOT NULL, viewer TEXT NOT NULL,
+  stimulus TEXT NOT NULL, rating REAL NOT NULL CHECK (rating >= 1 AND rating <= 50),
+  replays INTEGER NOT NULL DEFAULT 0, rated REAL NOT NULL, source TEXT NOT NULL DEFAULT 'session',
+  PRIMARY KEY (test_id, viewer, stimulus),
+  FOREIGN KEY (test_id, stimulus) REFERENCES viewing_stimuli(test_id, stimulus)
+    ON DELETE CASCADE) WITHOUT ROWID
+"""
+
+
+def _v2_to_v3(conn: sqlite3.Connection) -> None:
+    """2 -> 3: named target faces (:mod:`core.store.faces`) and viewing tests with their
+    stimuli, viewers' sessions and ratings (:mod:`core.store.viewing_tests`); a viewer's
+    rating of a stimulus is its primary key, so nothing is rated twice."""
+    for stmt in _V3.split(";"):
+        conn.execute(stmt)
+
+
 #: ``MIGRATIONS[n](conn)`` upgrades schema version n to n + 1 inside the open transaction.
-MIGRATIONS: list[Callable[[sqlite3.Connection], None]] = [_v0_to_v1, _v1_to_v2]
+MIGRATIONS: list[Callable[[sqlite3.Connection], None]] = [_v0_to_v1, _v1_to_v2, _v2_to_v3]
 assert len(MIGRATIONS) == SCHEMA_VERSION
 
 
@@ -175,7 +209,7 @@ def _lm_from_row(r) -> LandmarkSet:
 
 
 # --------------------------------------------------------------------------------- Project
-class Project(ProjectContent):
+class Project(ProjectContent, FaceStore, ViewingTestStore):
     """An open project folder. Use :meth:`create`, :meth:`open` or :meth:`create_from_sample`;
     close with :meth:`close` or a ``with`` block."""
 
