@@ -16,7 +16,7 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
                  "FORMAT_VERSION", "CONTEXT_WIDTH"],
     "talker_codebook": ["build_talker_codebook", "build_project_codebook", "LANDMARK_SOURCES"],
     "unit_selection": ["SynthError", "Example", "Choice", "SynthResult", "synthesize_parameters",
-                       "context_similarity", "smooth_trajectory", "gcv_lambda", "resolve_phone",
+                       "context_similarity", "smooth_trajectory", "mean_pose", "gcv_lambda", "resolve_phone",
                        "LAMBDA_GRID"],
     "render": ["RenderError", "pose_track", "render_frames", "render_video", "write_png_frames",
                "write_trajectory_csv", "background_frames", "utterance_phones", "make_video",
@@ -27,6 +27,6 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
                    "METRICS"],
     "utterance": ["Utterance", "compute_utterance", "reweight_codebook"],
     "sources": ["SynthesisInputs", "synthesis_inputs", "codebook_model", "talker_frame_size",
-                "SourceError"],
+                "sentence_video", "SourceError"],
     "composite": ["Backdrop", "talker_backdrop", "feather_alpha", "pingpong_index"],
 })

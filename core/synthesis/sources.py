@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = ["SynthesisInputs", "synthesis_inputs", "codebook_model", "talker_frame_size",
-           "SourceError"]
+           "sentence_video", "SourceError"]
 
 
 class SourceError(ValueError):
@@ -132,3 +132,28 @@ def synthesis_inputs(directory) -> SynthesisInputs:
     if size is None:
         size = _store_frame_size(directory, talker)
     return SynthesisInputs(directory, cb, model, size, talker, source, notes)
+
+
+def sentence_video(directory, sid: str) -> Path | None:
+    """The recording of sentence ``sid`` (its video, with the sentence's sound): the sample
+    manifest's ``video`` entry, else the project store's media of that name; None if neither
+    exists."""
+    directory = Path(directory)
+    manifest = directory / "project.json"
+    if manifest.exists():
+        man = json.loads(manifest.read_text(encoding="utf-8"))
+        for src in man.get("sources", []):
+            for e in src.get("sentences", []):
+                if e.get("id") == sid and e.get("video") and (directory / e["video"]).is_file():
+                    return directory / e["video"]
+    from core.store.project import Project
+    from core.store.records import StoreError
+
+    if Project.is_project(directory):
+        with Project.open(directory) as p:
+            try:
+                path = Path(p.media_path(sid))
+            except (StoreError, KeyError, ValueError):
+                return None
+            return path if path.is_file() else None
+    return None

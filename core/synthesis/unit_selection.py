@@ -220,11 +220,17 @@ class _Index:
         self.names_left, self.names_right = np.asarray(left, str), np.asarray(right, str)
         self.by_phone = {p: np.flatnonzero(o.phone == p) for p in cb.phonemes}
         self.duration = np.maximum(np.asarray(o.end, float) - np.asarray(o.start, float), 0.0)
-        train = [s for s, sp in zip(cb.sentences, cb.splits) if sp == "train"]
-        poses = [cb.poses[s] for s in train if s in cb.poses and len(cb.poses[s])]
-        if not poses:
-            poses = [v for v in cb.poses.values() if len(v)]
-        self.pose = np.concatenate(poses).mean(axis=0) if poses else np.zeros(4)
+        self.pose = mean_pose(cb)
+
+
+def mean_pose(cb) -> np.ndarray:
+    """(4,) Matthews-Baker ``(a, b, tx, ty)``: the mean pose over the codebook's training
+    frames (all frames if none is marked training): where a synthesised face is drawn."""
+    train = [s for s, sp in zip(cb.sentences, cb.splits) if sp == "train"]
+    poses = [cb.poses[s] for s in train if s in cb.poses and len(cb.poses[s])]
+    if not poses:
+        poses = [v for v in cb.poses.values() if len(v)]
+    return np.concatenate(poses).mean(axis=0) if poses else np.zeros(4)
 
 
 _INDEX: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
