@@ -25,3 +25,23 @@ def open_window(qtbot):
     yield make
     for win in opened:
         win.close()
+
+
+@pytest.fixture(scope="session")
+def sample_store(tmp_path_factory):
+    """A 12-sentence synthetic sample (s051 and s052 held out) with its model, codebook and
+    project store, built once per test run (~20 s); tests add viewing tests of their own
+    names to it (never change what is there)."""
+    from core.speech import festival_available
+
+    if not festival_available():
+        pytest.skip("Festival is not installed")
+    from core.sample import build_sample
+    from core.store import Project
+    from core.synthesis import build_codebook
+
+    d = tmp_path_factory.mktemp("sample_store") / "proj"
+    build_sample(d, seed=0, limit=12, n_annotated=12, workers=2)
+    build_codebook(d).save(d / "codebook.npz")
+    Project.create_from_sample(d).close()
+    return d
