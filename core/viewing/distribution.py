@@ -2,7 +2,7 @@
 picture for the report (the Evaluate view draws the same numbers with pyqtgraph).
 
 Box: the quartiles (linear interpolation, NumPy's default), the median, whiskers to the most
-extreme ratings within 1.5 IQR of the box; each rating drawn as a dot, spread sideways by a
+extreme ratings within 1.5 IQR of the box (at least to the box's edge, as matplotlib draws); each rating drawn as a dot, spread sideways by a
 fixed-seed jitter so ties stay visible.
 """
 from __future__ import annotations
@@ -38,6 +38,7 @@ def box_stats(values: Sequence[float]) -> BoxStats:
     iqr = q3 - q1
     lo = float(x[x >= q1 - 1.5 * iqr].min())
     hi = float(x[x <= q3 + 1.5 * iqr].max())
+    lo, hi = min(lo, float(q1)), max(hi, float(q3))   # every rating beyond a quartile an outlier
     return BoxStats(int(x.size), float(q1), float(med), float(q3), lo, hi)
 
 
