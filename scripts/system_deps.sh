@@ -22,6 +22,8 @@ PKGS=(
   libva2 libva-drm2 libpulse0 libxrandr2 libxext6
   # speech: Festival with the kal diphone voice and the CMU lexicon
   festival festvox-kallpc16k festlex-cmu
+  # the 2.5D avatar's OpenGL renderer (moderngl, headless through EGL on Mesa's llvmpipe)
+  libegl-mesa0 libgl1-mesa-dri
 )
 installed() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed"; }
 missing=()

@@ -367,3 +367,19 @@ def test_results_panel_tables_and_plot_equal_build_report(qtbot, make_view, proj
     assert view.report.name == "res2"
     assert view.report.tables[0].result.H == pytest.approx(truth.tables[0].result.H)
     assert rp.tables[0][2].text().startswith(f"H = {truth.tables[0].result.H:.2f}")
+
+
+def test_the_main_window_shows_only_the_session_while_a_viewer_rates(qtbot, open_window, proj):
+    """In the main window, a running session disables every other view's tab and the menus
+    (a viewer cannot wander into the Codebook or Synthesis views); stopping frees them."""
+    win = open_window(proj, size=(1200, 800))
+    view = win.views["Evaluate"]
+    win.tabs.setCurrentWidget(view)
+    panel = _start(qtbot, view, "win")
+    qtbot.waitUntil(lambda: panel.state in ("playing", "rating"), timeout=WAIT_MS)
+    enabled = {win.tabs.tabText(i): win.tabs.isTabEnabled(i) for i in range(win.tabs.count())}
+    assert enabled.pop("Evaluate") and not any(enabled.values())
+    assert not win.menuBar().isEnabled()
+    qtbot.mouseClick(panel.stop_button, LEFT)
+    assert all(win.tabs.isTabEnabled(i) for i in range(win.tabs.count()))
+    assert win.menuBar().isEnabled()

@@ -37,10 +37,10 @@ def test_main_window_views_and_screenshots(qtbot, tmp_path):
     win.show()
     assert win.open_project(d)
     assert [win.tabs.tabText(i) for i in range(win.tabs.count())] == [
-        "Annotate", "Model", "Track", "Codebook", "Synthesis"]
+        "Annotate", "Model", "Track", "Codebook", "Synthesis", "Avatar", "Evaluate"]
     paths = win.screenshot(tmp_path / "shots")
     assert [p.name for p in paths] == ["annotate.png", "model.png", "track.png", "codebook.png",
-                                       "synthesis.png"]
+                                       "synthesis.png", "avatar.png", "evaluate.png"]
     assert all(_non_blank(p) for p in paths)
     # the landmark overlay is drawn: yellow points over the frame in the annotate view
     shot = np.asarray(Image.open(paths[0]).convert("RGB")).astype(int)
@@ -56,7 +56,8 @@ def test_screenshot_command_on_a_sample_folder(sample_dir, tmp_path):
                           str(out)], capture_output=True, text=True, timeout=180, env=env)
     assert res.returncode == 0, res.stderr
     names = sorted(p.name for p in out.glob("*.png"))
-    assert names == ["annotate.png", "codebook.png", "model.png", "synthesis.png", "track.png"]
+    assert names == ["annotate.png", "avatar.png", "codebook.png", "evaluate.png", "model.png",
+                     "synthesis.png", "track.png"]
     assert all(_non_blank(p) for p in out.glob("*.png"))
     assert Project.is_project(sample_dir)  # imported in place on first open
 

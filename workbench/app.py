@@ -64,9 +64,18 @@ class MainWindow(QtWidgets.QMainWindow):
         from workbench.views.synthesis import SynthView
 
         self.views["Synthesis"] = SynthView(self.session)
+        from workbench.views.avatar import AvatarView
+
+        self.views["Avatar"] = AvatarView(self.session)
+        from workbench.views.evaluate import EvaluateView
+
+        self.views["Evaluate"] = EvaluateView(self.session)
         for name, widget in self.views.items():
             self.tabs.addTab(widget, name)
         self.tabs.currentChanged.connect(self._on_tab)
+        viewer = self.views["Evaluate"].session_panel   # a viewer's session: no other views
+        viewer.sessionStarted.connect(lambda *_: self._lock_to("Evaluate", True))
+        viewer.sessionEnded.connect(lambda *_: self._lock_to("Evaluate", False))
         self._menus()
         self.session.status.connect(lambda m: self.statusBar().showMessage(m, 8000))
         self.session.frameChanged.connect(self._update_title)
@@ -290,6 +299,12 @@ class MainWindow(QtWidgets.QMainWindow):
         if self.session.project is not None:
             self.session.project.close()
         super().closeEvent(event)
+
+    def _lock_to(self, name: str, locked: bool) -> None:
+        """While a viewer rates, only view ``name`` can be reached (its tab stays current)."""
+        for i, view in enumerate(self.views):
+            self.tabs.setTabEnabled(i, view == name or not locked)
+        self.menuBar().setEnabled(not locked)
 
     # --- screenshots --------------------------------------------------------------------
     def screenshot(self, out_dir: Path) -> list[Path]:

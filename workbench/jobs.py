@@ -67,11 +67,15 @@ class JobBar(QtWidgets.QWidget):
         lay.addWidget(self.bar, 1)
         lay.addWidget(self.cancel_button)
         self.job: Job | None = None
+        self.cancel_button.clicked.connect(self._cancel)   # once: cancels the running job
+
+    def _cancel(self) -> None:
+        if self.busy():
+            self.job.cancel()
 
     def run(self, job: Job) -> Job:
         self.job = job
         self.cancel_button.setEnabled(True)
-        self.cancel_button.clicked.connect(job.cancel)
         job.progress.connect(self._on_progress)
         job.finished.connect(self._done)
         self.bar.setValue(0)
@@ -88,10 +92,6 @@ class JobBar(QtWidgets.QWidget):
 
     def _done(self) -> None:
         self.cancel_button.setEnabled(False)
-        try:
-            self.cancel_button.clicked.disconnect()
-        except (RuntimeError, TypeError):
-            pass
         self.bar.setFormat("done" if self.bar.value() >= 1000 else "stopped")
 
     def shutdown(self, timeout_ms: int = 10000) -> None:
