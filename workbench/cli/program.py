@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from workbench.cli import (avatar, gui, models, project, recordings, synthesis, tracking,
+from workbench.cli import (avatar, faces, gui, models, project, recordings, synthesis, tracking,
                            viewing)
 from workbench.cli.common import CommandError
 
@@ -14,9 +14,9 @@ __all__ = ["build_parser", "run", "main"]
 #: Each adds one subcommand; the order is the one ``workbench --help`` lists.
 COMMANDS = (models.add_train, models.add_model, models.add_scheme, project.add_sample,
             recordings.add_import, recordings.add_media, recordings.add_propose,
-            recordings.add_split, synthesis.add_codebook, tracking.add_track, synthesis.add_synth, avatar.add_avatar, synthesis.add_eval,
-            viewing.add_viewing_test,
-            project.add_check, gui.add_gui, gui.add_audio)
+            recordings.add_split, synthesis.add_codebook, tracking.add_track,
+            synthesis.add_synth, avatar.add_avatar, faces.add_face, synthesis.add_eval,
+            viewing.add_viewing_test, project.add_check, gui.add_gui, gui.add_audio)
 
 
 def build_parser() -> argparse.ArgumentParser:

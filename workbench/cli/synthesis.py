@@ -136,6 +136,22 @@ def add_synth(sub) -> None:
                     help="the face patch on black, as in the paper's viewing tests")
     sy.add_argument("--feather", type=float, default=3.0, metavar="PX",
                     help="soft edge of the composited face in pixels (default 3; 0 = hard)")
+    sy.add_argument("--face", metavar="NAME",
+                    help="a stored face (workbench face add) speaks instead of the talker: "
+                         "the talker's offsets on its mean, in its own picture")
+    sy.add_argument("--face-appearance", choices=("full", "mouth", "none"), default="full",
+                    help="with --face: add the talker's appearance changes everywhere (full, "
+                         "default), only in the mouth region (mouth: keeps the face's skin), "
+                         "or not at all (none: shape only)")
+    sy.add_argument("--mouth-scale", action="store_true",
+                    help="with --face: scale the lip movements by the ratio of mouth widths")
+    sy.add_argument("--match-opening", action="store_true",
+                    help="with --face: start from the talker's mean mouth opening (a face "
+                         "made from closed-mouth frames otherwise crosses its lips on "
+                         "closures)")
+    sy.add_argument("--face-backdrop", choices=("auto", "still", "video"), default="auto",
+                    help="with --face: its video with its head motion (auto when it has one) "
+                         "or its still frame")
     sy.add_argument("--json", action="store_true")
     sy.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     sy.set_defaults(func=cmd_synth)
@@ -147,6 +163,8 @@ def cmd_synth(args) -> int:
                              UnknownWordError)
     from core.synthesis import CodebookError, RenderError, SynthError, make_video
 
+    if args.face is not None:
+        return _synth_face(args)
     try:
         summary = make_video(args.project, args.output, text=args.text, phones=args.phones,
                              audio=args.audio, transcript=args.transcript, n_best=args.n,
@@ -169,6 +187,42 @@ def cmd_synth(args) -> int:
     t = summary["ms"]
     print(f"time: input {t['input']:.0f} ms, synthesis {t['synthesis']:.1f} ms, "
           f"render + encode {t['render_and_encode']:.0f} ms")
+    return 0
+
+
+def _synth_face(args) -> int:
+    """``workbench synth --face NAME``: :func:`core.faces.make_face_video`."""
+    from core.faces import FaceError, make_face_video
+    from core.media import VideoError
+    from core.speech import (AlignmentFailed, AlignmentFormatError, UnknownPhoneError,
+                             UnknownWordError)
+    from core.synthesis import CodebookError, RenderError, SynthError
+
+    if args.background or args.backdrop or args.on_black:
+        raise CommandError("--face composites into the face's own picture: leave out "
+                           "--background, --backdrop and --on-black")
+    try:
+        summary = make_face_video(args.project, args.face, args.output, text=args.text,
+                                  phones=args.phones, audio=args.audio,
+                                  transcript=args.transcript, n_best=args.n,
+                                  context=args.context, smoothing=args.smoothing,
+                                  csv_path=args.csv, appearance=args.face_appearance,
+                                  mouth_scale=args.mouth_scale,
+                                  match_opening=args.match_opening,
+                                  backdrop=args.face_backdrop,
+                                  feather=args.feather, progress=progress_bar(args))
+    except (FaceError, RenderError, SynthError, CodebookError, VideoError, AlignmentFormatError,
+            UnknownPhoneError, UnknownWordError, AlignmentFailed, ValueError) as exc:
+        raise CommandError(str(exc)) from None
+    if args.json:
+        print(json.dumps(summary, indent=1))
+        return 0
+    print(f"wrote {summary['output']}: {summary['frames']} frames at {summary['fps']:g} fps, "
+          f"{summary['duration']:.2f} s, {'with' if summary['audio'] else 'no'} audio "
+          f"(phones from {summary['source']}); the talker's motion on face {summary['face']} "
+          f"({summary['appearance']} appearance, in its {summary['backdrop']})")
+    for note in summary["notes"]:
+        print(f"note: {note}")
     return 0
 
 

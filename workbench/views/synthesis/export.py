@@ -89,7 +89,7 @@ def _mp4(path: Path, utt, model, size):
         path = path.with_suffix(".mp4")
     from core.media import write_video
 
-    frames = utt.frames
+    frames = _shown_frames(utt)
 
     def run(progress, cancel):
         info = write_video(path, iter(frames), utt.result.fps,
@@ -101,11 +101,17 @@ def _mp4(path: Path, utt, model, size):
     return path, run
 
 
+def _shown_frames(utt):
+    """The frames to export: a chosen new face's (the Face selector), else the talker's."""
+    face = getattr(utt, "face_frames", None)
+    return utt.frames if face is None else face
+
+
 def _png(folder: Path, utt):
     """Every frame as ``folder/frame_00000.png`` ..."""
     from core.synthesis import write_png_frames
 
-    frames = utt.frames
+    frames = _shown_frames(utt)
 
     def run(progress, cancel):
         paths = write_png_frames(iter(frames), folder, n_frames=len(frames),

@@ -1,5 +1,6 @@
 """The preview panel of the Synthesis view: the synthesised frame (and a held-out sentence's
-original beside it), Play / Pause, a scrub slider, the frame readout and the audio status.
+original beside it, and a new face speaking it: the Face selector), Play / Pause, a scrub
+slider, the frame readout and the audio status.
 
 It draws what it is given and emits signals; the state lives in
 :class:`workbench.views.synthesis.view.SynthView`.
@@ -54,11 +55,15 @@ class PreviewPanel(QtWidgets.QWidget):
         self.synth_pane = _FacePane("synthesised")
         self.original_pane = _FacePane("original")
         self.original_pane.setVisible(False)
+        self.face_pane = _FacePane("face")
+        self.face_pane.setVisible(False)
         faces.addWidget(self.synth_pane, 1)
         faces.addWidget(self.original_pane, 1)
+        faces.addWidget(self.face_pane, 1)
         lay.addLayout(faces, 1)
         self.image_item = self.synth_pane.image_item
         self.original_item = self.original_pane.image_item
+        self.face_item = self.face_pane.image_item
         row = QtWidgets.QHBoxLayout()
         self.play_button = QtWidgets.QPushButton("Play")
         self.play_button.setEnabled(False)
@@ -92,10 +97,20 @@ class PreviewPanel(QtWidgets.QWidget):
         else:
             self.original_pane.set_image(None)
 
-    def show_frame(self, k: int, image, original, text: str) -> None:
+    def set_face(self, title: str | None) -> None:
+        """A pane for a new face speaking the synthesis, titled ``title`` (None: hidden)."""
+        self.face_pane.setVisible(title is not None)
+        if title is not None:
+            self.face_pane.title.setText(title, color="w")
+        else:
+            self.face_pane.set_image(None)
+
+    def show_frame(self, k: int, image, original, text: str, face=None) -> None:
         self.synth_pane.set_image(image)
         if original is not None:
             self.original_pane.set_image(original)
+        if face is not None:
+            self.face_pane.set_image(face)
         self.slider.blockSignals(True)
         self.slider.setValue(k)
         self.slider.blockSignals(False)
@@ -106,5 +121,6 @@ class PreviewPanel(QtWidgets.QWidget):
 
     def clear(self) -> None:
         self.set_count(0, None)
+        self.set_face(None)
         self.synth_pane.set_image(None)
         self.frame_label.setText("no utterance")

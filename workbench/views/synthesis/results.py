@@ -69,10 +69,16 @@ class ResultsPanel(QtWidgets.QSplitter):
         res = utt.result
         title = f"original ({utt.sentence})" if utt.original_frames is not None else None
         self.preview.set_count(len(res), title)
+        self.set_face(utt)
         self.preview.audio_label.setText(audio_note)
         self.trajectory.set_tier(list(res.segments))
         self.trajectory.set_joins(res.times[res.joins] if len(res.joins) else [])
         self.units_table.set_choices(res.choices, res.notes)
+
+    def set_face(self, utt) -> None:
+        """The face pane for ``utt.face_frames`` (a new face speaking it; hidden if None)."""
+        face = getattr(utt, "face_frames", None)
+        self.preview.set_face(None if face is None else f"face {utt.face_name}")
 
     def draw_parameter(self, utt, m: int, name: str) -> None:
         """Fig. 3 for parameter ``m`` (called ``name``) of ``utt``."""
@@ -88,8 +94,10 @@ class ResultsPanel(QtWidgets.QSplitter):
             if utt.original_frames is not None else None
         ch = res.choices[unit]
         t = float(res.times[k])
+        face = getattr(utt, "face_frames", None)
         self.preview.show_frame(k, utt.frames[k], orig,
-                                f"frame {k + 1}/{len(res)}  {t:.2f} s  /{ch.target.lower()}/")
+                                f"frame {k + 1}/{len(res)}  {t:.2f} s  /{ch.target.lower()}/",
+                                None if face is None else face[k])
         self.trajectory.set_cursor(t)
         if select:
             self.units_table.select_unit(unit)
@@ -103,5 +111,6 @@ class ResultsPanel(QtWidgets.QSplitter):
     def fit(self) -> None:
         """Re-fit the plots."""
         self.trajectory.plot.enableAutoRange()
-        for pane in (self.preview.synth_pane, self.preview.original_pane):
+        for pane in (self.preview.synth_pane, self.preview.original_pane,
+                     self.preview.face_pane):
             pane.vb.autoRange(padding=0.0)

@@ -24,8 +24,13 @@ built on: ``PROJECT/model.npz`` (the codebook's ``model_file``), else the store'
 * **Fig. 3** -- a parameter's original (held-out), unsmoothed and smoothed trajectories over the
   phone tier on one time axis, joins between units marked; **units** -- per target phone the
   phone used (fallbacks marked) and the examples chosen (sentence, context, weight);
+* **face** -- the Face selector (:mod:`workbench.views.synthesis.faces`): the talker only, or a
+  stored new face (``workbench face add``) speaking the same synthesis beside it, the talker's
+  offsets on its mean (:mod:`core.faces`; appearance changes everywhere, in the mouth only or
+  not at all); its frames are ``utterance.face_frames`` (``face_name``), rendered in the
+  synthesis job, or in a "face" job when the choice changes;
 * **export** -- mp4 (H.264 + AAC), PNG frames, CSV (:mod:`workbench.views.synthesis.export`),
-  each in a background Job.
+  each in a background Job (with a face chosen, the face's frames).
 
 Every failure (unknown words, no codebook or model, Festival missing, unreadable files) is a
 message in the view, never a traceback.
@@ -51,6 +56,7 @@ from workbench.jobs import Job, error_text
 from workbench.views.synthesis import loading
 from workbench.views.synthesis.controls import MessageBar, RunBar
 from workbench.views.synthesis.export import ExportBar, ask_target, export_work
+from workbench.views.synthesis.faces import FacePicker, face_frames
 from workbench.views.synthesis.inputs import InputPanel, SettingsPanel
 from workbench.views.synthesis.loading import MODEL_FILE, NO_PROJECT_TEXT, NotReady
 from workbench.views.synthesis.playback import Playback
@@ -76,6 +82,7 @@ class SynthView(QtWidgets.QWidget):
     frameShown(int) : the preview shows this frame.
     playingChanged(bool).
     exportFinished(str kind, str path) : kind "mp4", "png" or "csv". exportFailed(str, str).
+    faceRendered(str name) : a newly chosen face was rendered for the shown utterance.
     """
 
     codebookChanged = QtCore.Signal(object)
@@ -88,6 +95,7 @@ class SynthView(QtWidgets.QWidget):
     playingChanged = QtCore.Signal(bool)
     exportFinished = QtCore.Signal(str, str)
     exportFailed = QtCore.Signal(str, str)
+    faceRendered = QtCore.Signal(str)
 
     def __init__(self, session, parent=None, *, audio: bool = True):
         super().__init__(parent)
@@ -122,6 +130,7 @@ class SynthView(QtWidgets.QWidget):
         self.input_panel = InputPanel()
         self.input_panel.setMaximumHeight(110)
         self.settings_panel = SettingsPanel()
+        self.face_picker = FacePicker()
         self.run_bar = RunBar()
         self.results = ResultsPanel()
         self.export_bar = ExportBar()
@@ -147,6 +156,7 @@ class SynthView(QtWidgets.QWidget):
         top.addWidget(self.input_panel, 3)
         right = QtWidgets.QVBoxLayout()
         right.addWidget(self.settings_panel)
+        right.addWidget(self.face_picker)
         right.addWidget(self.run_bar)
         top.addLayout(right, 2)
         cl.addLayout(top)
@@ -165,6 +175,8 @@ class SynthView(QtWidgets.QWidget):
         self.run_bar.failed.connect(self._job_failed)
         self.run_bar.cancelled.connect(self._job_cancelled)
         self.run_bar.finished.connect(lambda _kind: self._update_buttons())
+        self.face_picker.faceChanged.connect(lambda _name: self._face_changed())
+        self.face_picker.optionsChanged.connect(self._face_changed)
         self.results.playClicked.connect(self.toggle_play)
         self.results.scrubbed.connect(self.seek)
         self.results.parameterPicked.connect(self.set_parameter)
@@ -206,6 +218,7 @@ class SynthView(QtWidgets.QWidget):
         self.input_panel.set_heldout([(s, loading.sentence_text(self._manifest, cb, s))
                                       for s, sp in zip(cb.sentences, cb.splits) if sp == "test"])
         self.codebookChanged.emit(cb)
+        self.list_faces()
         return self._resolve_model()
 
     def _not_ready(self, text: str) -> bool:
@@ -234,6 +247,65 @@ class SynthView(QtWidgets.QWidget):
                                           or self.model_source != MODEL_FILE):
             self.model = None
             self._resolve_model()
+
+    # ------------------------------------------------------------------ faces
+    def _store(self):
+        """The session's project store when it is this view's project, else None."""
+        p = self.session.project
+        if p is None or self.directory is None or not hasattr(p, "faces"):
+            return None
+        return p if Path(p.directory).resolve() == self.directory.resolve() else None
+
+    def list_faces(self) -> list[str]:
+        """Offer the project's stored faces in the Face selector; their names."""
+        store = self._store()
+        try:
+            names = [f.name for f in store.faces()] if store is not None else []
+        except Exception as exc:                       # an old or damaged store: a message
+            self._error(f"Cannot list the faces: {error_text(exc)}")
+            names = []
+        self.face_picker.set_faces(names, "No stored faces: add one with  workbench face add "
+                                          "PROJECT NAME IMAGE_OR_VIDEO")
+        return names
+
+    def _chosen_face(self):
+        """The chosen :class:`core.faces.TargetFace` (None: the talker only); raises with a
+        message if it cannot be read."""
+        name = self.face_picker.face()
+        if not name:
+            return None
+        from core.faces import load_face
+
+        store = self._store()
+        if store is None:
+            raise ValueError("faces live in a project store; open the project")
+        return load_face(store, name)
+
+    def _face_changed(self) -> None:
+        """Render the newly chosen face for the current utterance (a "face" job)."""
+        utt = self.utterance
+        if utt is None:
+            return
+        if self.run_bar.busy():
+            self._say("Busy: the face changes with the next synthesis")
+            return
+        try:
+            face = self._chosen_face()
+        except Exception as exc:
+            self._error(f"Cannot use the face: {error_text(exc)}")
+            return
+        if face is None:
+            utt.face_frames, utt.face_name = None, None
+            self.results.set_face(utt)
+            self.show_frame(self.frame)
+            return
+        model, opts = self.model, self.face_picker.options()
+
+        def run(progress, cancel):
+            return utt, face.name, face_frames(model, face, utt.result, opts, progress, cancel)
+
+        self.run_bar.start("face", run)
+        self._say(f"Rendering face {face.name}...")
 
     def parameter_names(self) -> list[str]:
         """'p1'..'pk' (shape) then 'q1'..'ql' (appearance)."""
@@ -286,6 +358,12 @@ class SynthView(QtWidgets.QWidget):
             return False
         self._counter += 1
         workdir = Path(self._tmp.name) / f"utt{self._counter:04d}"
+        try:
+            face = self._chosen_face()
+        except Exception as exc:
+            self._error(f"Cannot use the face: {error_text(exc)}")
+            return False
+        opts = self.face_picker.options()
         model, size, base = self.model, self.frame_size(), self.codebook
         fps = float(base.settings.get("fps", 25.0))
         composite = {"directory": str(self.directory), "feather": 3.0} \
@@ -298,6 +376,10 @@ class SynthView(QtWidgets.QWidget):
                                     workdir=workdir, composite=composite, progress=progress,
                                     cancel=cancel)
             utt.codebook = base
+            utt.face_frames, utt.face_name = None, None
+            if face is not None:
+                utt.face_name = face.name
+                utt.face_frames = face_frames(model, face, utt.result, opts, cancel=cancel)
             return utt
 
         self.run_bar.start("synthesis", run)
@@ -327,6 +409,14 @@ class SynthView(QtWidgets.QWidget):
             self._say(f"Synthesised {len(result.result)} frames ({result.result.duration:.2f} "
                       f"s, {len(result.result.choices)} phones) from {result.source}")
             self.synthesisFinished.emit(result)
+        elif kind == "face":
+            utt, name, frames = result
+            if utt is self.utterance:
+                utt.face_frames, utt.face_name = frames, name
+                self.results.set_face(utt)
+                self.show_frame(self.frame)
+                self._say(f"Face {name}: {len(frames)} frames")
+                self.faceRendered.emit(name)
         else:
             kind, path, text = result
             self._say(text)
@@ -336,6 +426,8 @@ class SynthView(QtWidgets.QWidget):
         if kind == "synthesis":
             self._error(f"Synthesis failed: {message}")
             self.synthesisFailed.emit(message)
+        elif kind == "face":
+            self._error(f"The face could not be rendered: {message}")
         else:
             self._error(f"Export ({kind}) failed: {message}")
             self.exportFailed.emit(kind, message)
