@@ -202,3 +202,25 @@ def test_the_dask_path_on_a_local_cluster(base, tmp_path, capsys):
     assert out["thresholds"]["error"] == 30.0 and "thresholds stored" in cap.err
     assert out["totals"]["frames"] == 2 * N
     _check_tracked_once(d, ["bbaf3s", "bbizzn"])
+
+
+def _malloc_env():
+    import os
+    return os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
+
+def test_a_local_clusters_workers_allocate_as_pool_workers_do(base, tmp_path):
+    """Dask's nannies set MALLOC_TRIM_THRESHOLD_ in their workers, which turns off glibc's
+    dynamic mmap threshold (a fresh mmap per array: 150 instead of 230 frames/s on GRID); the
+    LocalCluster `workbench track --dask local` starts leaves it unset."""
+    pytest.importorskip("distributed")
+    from core.tracking.batch import _Workers
+
+    d = _copy(base, tmp_path)
+    with Project.open(d) as p:
+        model_id = p.models()[-1].id
+    w = _Workers(1, "local", (str(d), model_id, TrackSettings().to_dict()))
+    try:
+        assert set(w.pool.run(_malloc_env).values()) == {None}
+    finally:
+        w.close()

@@ -56,6 +56,13 @@ from core.tracking.tracks import (TrackError, TrackSummary, _model_and_fitter, _
                                   _part, _ranges, _starts, _tracked_mask, coverage, load_track,
                                   plan_chunks, track_media, track_range)
 
+#: Dask's nannies set MALLOC_TRIM_THRESHOLD_=65536 in their workers' environment; setting it
+#: at all turns off glibc's dynamic mmap threshold, so every array above 128 KiB is a fresh
+#: mmap whose pages are faulted in and zeroed again: half the CPU time in the kernel, 150
+#: instead of 230 frames/s. A LocalCluster started here leaves it unset; on any cluster each
+#: worker also fixes the thresholds itself (:func:`_heap_arrays`).
+_TRIM_KEY = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
+
 __all__ = ["track_media", "track_range", "TrackSummary", "load_track", "run_batch", "run_chunk",
            "plan_chunks", "coverage", "TrackError"]
 
@@ -88,10 +95,35 @@ def _warm(project_dir: str, model_id: int, settings: dict) -> None:
                           TrackSettings.coerce(settings), retry=True)
 
 
+_MALLOPT_DONE = False
+
+
+def _heap_arrays() -> None:
+    """Undo the effect of MALLOC_TRIM_THRESHOLD_ in a Dask worker we did not start (see
+    :data:`_TRIM_KEY`): glibc's ``mallopt`` fixes the mmap threshold at 32 MiB (the dynamic
+    threshold's ceiling) and the trim threshold at 64 MiB, so per-frame arrays come from the
+    heap and are reused. Once per process; nothing where libc has no mallopt."""
+    global _MALLOPT_DONE
+    if _MALLOPT_DONE:
+        return
+    _MALLOPT_DONE = True
+    import ctypes
+    import ctypes.util
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        m_trim_threshold, m_mmap_threshold = -1, -3
+        libc.mallopt(m_mmap_threshold, 32 << 20)
+        libc.mallopt(m_trim_threshold, 64 << 20)
+    except (OSError, AttributeError):
+        pass
+
+
 def _dask_chunk(*args) -> dict:
-    """:func:`run_chunk` on a Dask worker, BLAS limited to one thread first."""
+    """:func:`run_chunk` on a Dask worker: BLAS limited to one thread and heap allocation as
+    in a process-pool worker first."""
     from core.fitting.blas import pin_process
     pin_process()
+    _heap_arrays()
     return run_chunk(*args)
 
 
@@ -110,7 +142,8 @@ class _Workers:
 
                     import dask
                     from distributed import LocalCluster
-                    with dask.config.set({"distributed.worker.profile.enabled": False}):
+                    with dask.config.set({"distributed.worker.profile.enabled": False,
+                                          _TRIM_KEY: None}):
                         self.cluster = LocalCluster(
                             n_workers=max(workers, 1), processes=True, threads_per_worker=1,
                             dashboard_address=None, silence_logs=logging.ERROR)
