@@ -157,11 +157,37 @@ def add_synth(sub) -> None:
     sy.set_defaults(func=cmd_synth)
 
 
-def cmd_synth(args) -> int:
+def _synth_errors() -> tuple:
+    """What a synthesis reports to the user as one line (bad input, missing parts)."""
+    from core.faces import FaceError
     from core.media import VideoError
     from core.speech import (AlignmentFailed, AlignmentFormatError, UnknownPhoneError,
                              UnknownWordError)
-    from core.synthesis import CodebookError, RenderError, SynthError, make_video
+    from core.synthesis import CodebookError, RenderError, SynthError
+
+    return (FaceError, RenderError, SynthError, CodebookError, VideoError, AlignmentFormatError,
+            UnknownPhoneError, UnknownWordError, AlignmentFailed, ValueError)
+
+
+def _print_summary(args, summary: dict, where: str, phones: bool) -> int:
+    if args.json:
+        print(json.dumps(summary, indent=1))
+        return 0
+    print(f"wrote {summary['output']}: {summary['frames']} frames at {summary['fps']:g} fps, "
+          f"{summary['duration']:.2f} s, {'with' if summary['audio'] else 'no'} audio "
+          f"(phones from {summary['source']}); {where}")
+    if phones:
+        print(f"phones: {summary['phones']}")
+    for note in summary["notes"]:
+        print(f"note: {note}")
+    t = summary["ms"]
+    print(f"time: input {t['input']:.0f} ms, synthesis {t['synthesis']:.1f} ms, "
+          f"render + encode {t['render_and_encode']:.0f} ms")
+    return 0
+
+
+def cmd_synth(args) -> int:
+    from core.synthesis import make_video
 
     if args.face is not None:
         return _synth_face(args)
@@ -172,31 +198,14 @@ def cmd_synth(args) -> int:
                              background=args.background, backdrop=args.backdrop,
                              on_black=args.on_black, feather=args.feather,
                              progress=progress_bar(args))
-    except (RenderError, SynthError, CodebookError, VideoError, AlignmentFormatError,
-            UnknownPhoneError, UnknownWordError, AlignmentFailed, ValueError) as exc:
+    except _synth_errors() as exc:
         raise CommandError(str(exc)) from None
-    if args.json:
-        print(json.dumps(summary, indent=1))
-        return 0
-    print(f"wrote {summary['output']}: {summary['frames']} frames at {summary['fps']:g} fps, "
-          f"{summary['duration']:.2f} s, {'with' if summary['audio'] else 'no'} audio "
-          f"(phones from {summary['source']}); the face on {summary['composited_into']}")
-    print(f"phones: {summary['phones']}")
-    for note in summary["notes"]:
-        print(f"note: {note}")
-    t = summary["ms"]
-    print(f"time: input {t['input']:.0f} ms, synthesis {t['synthesis']:.1f} ms, "
-          f"render + encode {t['render_and_encode']:.0f} ms")
-    return 0
+    return _print_summary(args, summary, f"the face on {summary['composited_into']}", True)
 
 
 def _synth_face(args) -> int:
     """``workbench synth --face NAME``: :func:`core.faces.make_face_video`."""
-    from core.faces import FaceError, make_face_video
-    from core.media import VideoError
-    from core.speech import (AlignmentFailed, AlignmentFormatError, UnknownPhoneError,
-                             UnknownWordError)
-    from core.synthesis import CodebookError, RenderError, SynthError
+    from core.faces import make_face_video
 
     if args.background or args.backdrop or args.on_black:
         raise CommandError("--face composites into the face's own picture: leave out "
@@ -211,19 +220,11 @@ def _synth_face(args) -> int:
                                   match_opening=args.match_opening,
                                   backdrop=args.face_backdrop,
                                   feather=args.feather, progress=progress_bar(args))
-    except (FaceError, RenderError, SynthError, CodebookError, VideoError, AlignmentFormatError,
-            UnknownPhoneError, UnknownWordError, AlignmentFailed, ValueError) as exc:
+    except _synth_errors() as exc:
         raise CommandError(str(exc)) from None
-    if args.json:
-        print(json.dumps(summary, indent=1))
-        return 0
-    print(f"wrote {summary['output']}: {summary['frames']} frames at {summary['fps']:g} fps, "
-          f"{summary['duration']:.2f} s, {'with' if summary['audio'] else 'no'} audio "
-          f"(phones from {summary['source']}); the talker's motion on face {summary['face']} "
-          f"({summary['appearance']} appearance, in its {summary['backdrop']})")
-    for note in summary["notes"]:
-        print(f"note: {note}")
-    return 0
+    return _print_summary(args, summary, f"the talker's motion on face {summary['face']} "
+                          f"({summary['appearance']} appearance, in its {summary['backdrop']})",
+                          False)
 
 
 def add_eval(sub) -> None:
