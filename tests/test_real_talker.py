@@ -100,3 +100,28 @@ def test_eval_on_the_held_out_sentences_against_the_baselines(grid_project, caps
     # unit selection beats random lip movement, even from 27 training sentences
     assert rows["N=3"]["rmse"] < rows["random"]["rmse"]
     assert rows["N=3"]["lm"] < rows["random"]["lm"] and rows["N=3"]["r"] > rows["random"]["r"]
+
+
+def test_random_lip_movement_keeps_the_talkers_skin_still(grid_project):
+    """The viewing tests' random condition on a real talker: random_baseline's shape with the
+    appearance regressed on it. Random appearance modes made GRID s1's upper face drift in
+    colour (a confound in a test of the dynamics); regressed, it drifts less than half as
+    much (measured: 6.2 -> 3.0 grey levels on the 390-sentence project)."""
+    from core.synthesis import render_frames, synthesis_inputs
+    from core.synthesis.evaluation import random_baseline
+    from core.synthesis.unit_selection import mean_pose
+    from core.viewing import random_lips
+
+    inputs = synthesis_inputs(grid_project)
+    cb, model, k = inputs.codebook, inputs.model, inputs.codebook.n_shape
+    old, new = random_baseline(cb, 60, 25.0, seed=3), random_lips(cb, 60, 25.0, seed=3)
+    assert np.array_equal(old[:, :k], new[:, :k])          # the same lip movement
+
+    def upper_face_drift(x):
+        frames = np.stack(list(render_frames(model, x, n_shape=k, pose=mean_pose(cb),
+                                             size=inputs.size))).astype(float)
+        face = frames.sum(-1) > 30
+        rows = np.nonzero(face.any(0).any(1))[0]
+        face[:, rows[0] + int(0.45 * (rows[-1] - rows[0])):] = False   # above the nose
+        return np.array([f[m].mean(0) for f, m in zip(frames, face)]).std(0).mean()
+    assert upper_face_drift(new) < 0.6 * upper_face_drift(old)

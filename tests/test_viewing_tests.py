@@ -235,3 +235,4 @@ def test_cli_report_json_and_errors(nat, tmp_path, capsys):
     assert "bad.csv:2: test 'nat' has no stimulus 'v99'" in capsys.readouterr().err
     assert main(["viewing-test", "report", str(nat), "nope"]) == 2
     assert "no viewing test named 'nope'" in capsys.readouterr().err
+

@@ -17,7 +17,7 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "design": ["TestDesign", "DesignError", "StimulusSpec", "DESIGN_CONDITIONS", "AUDIO",
                "FACES", "plan_stimuli", "viewer_seed", "presentation_order",
                "held_out_sentences", "QUALITY_WORDS"],
-    "stimuli": ["StimulusError", "warp_times", "condition_trajectory", "create_test",
+    "stimuli": ["StimulusError", "warp_times", "random_lips", "condition_trajectory", "create_test",
                 "render_stimuli", "stimulus_path", "file_sha256", "test_folder"],
     "session": ["ViewingSession", "Trial", "SessionError"],
     "report": ["ConditionTable", "TestReport", "test_ratings", "import_ratings",

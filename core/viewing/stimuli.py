@@ -10,8 +10,12 @@ codebook's frame rate, the frames of the sentence's phone span):
                 space" (Section 5.1);
 ``smoothed``, ``original``  the same through the synthesiser's smoothing spline (Section 5.2's
                 "original (smoothed)");
-``random``      random lip movement (:func:`core.synthesis.random_baseline`, seeded by the
-                design seed and the sentence);
+``random``      random lip movement: the shape parameters of
+                :func:`core.synthesis.random_baseline` (low-pass noise with the training
+                frames' per-mode mean and sd, seeded by the design seed and the sentence) and
+                the appearance that goes with them, regressed on the shape over the codebook's
+                training frames (:func:`random_lips`), so teeth and shading follow the mouth and
+                the skin does not drift in colour: the viewer judges the movement;
 ``N=k``         the synthesiser with ``k`` examples blended (Eq. 5), the sentence itself
                 excluded from the selection.
 
@@ -33,7 +37,7 @@ import numpy as np
 from core.media.progress import CancelFn, ProgressFn, Reporter
 from core.viewing.design import DesignError, TestDesign, plan_stimuli
 
-__all__ = ["StimulusError", "warp_times", "condition_trajectory", "create_test",
+__all__ = ["StimulusError", "warp_times", "random_lips", "condition_trajectory", "create_test",
            "render_stimuli", "stimulus_path", "file_sha256", "test_folder"]
 
 
@@ -85,6 +89,27 @@ def warp_times(t: np.ndarray, src, dst) -> np.ndarray:
     return out
 
 
+def random_lips(codebook, n: int, fps: float, seed: int, ridge: float = 1e-3) -> np.ndarray:
+    """``(n, K)`` raw random lip movement (module docstring): random shape parameters, and
+    appearance ``q = q_mean + (p - p_mean) B`` with ``B`` the ridge regression (``ridge`` x
+    the mean eigenvalue, in sd units) of appearance on shape over the training frames."""
+    from core.synthesis.evaluation import random_baseline
+
+    cb, k = codebook, codebook.n_shape
+    X = random_baseline(cb, n, fps, seed=seed)
+    train = [cb.trajectories[s].values for s, sp in zip(cb.sentences, cb.splits)
+             if sp == "train"]
+    Y = np.concatenate(train) / cb.scale                          # sd units
+    P, Q = Y[:, :k], Y[:, k:]
+    pm, qm = P.mean(0), Q.mean(0)
+    Pc = P - pm
+    G = Pc.T @ Pc
+    B = np.linalg.solve(G + ridge * np.trace(G) / max(k, 1) * np.eye(k), Pc.T @ (Q - qm))
+    p = X[:, :k] / cb.scale[:k]
+    X[:, k:] = (qm + (p - pm) @ B) * cb.scale[k:]
+    return X
+
+
 def _frame_times(segs, fps: float) -> np.ndarray:
     t0, t1 = segs[0].start, segs[-1].end
     return t0 + np.arange(int(round((t1 - t0) * fps))) / float(fps)
@@ -96,7 +121,6 @@ def condition_trajectory(codebook, sentence: str, condition: str, design: TestDe
 
     ``segments``: the target timing (Festival's for ``audio="festival"``); default the
     sentence's own alignment."""
-    from core.synthesis.evaluation import random_baseline
     from core.synthesis.unit_selection import smooth_trajectory, synthesize_parameters
 
     cb, fps = codebook, float(design.fps)
@@ -110,7 +134,7 @@ def condition_trajectory(codebook, sentence: str, condition: str, design: TestDe
         return x if condition == "unsmoothed" else smooth_trajectory(x, design.smoothing)[0]
     if condition == "random":
         k = design.sentences.index(sentence) if sentence in design.sentences else 0
-        return random_baseline(cb, len(t), fps, seed=design.seed * 1000 + k)
+        return random_lips(cb, len(t), fps, seed=design.seed * 1000 + k)
     if condition.startswith("N="):
         res = synthesize_parameters(cb, segs, n_best=int(condition[2:]), context=design.context,
                                     smoothing=design.smoothing, fps=fps,
