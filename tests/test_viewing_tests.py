@@ -18,7 +18,7 @@ from core.store import Project, StoreError
 from core.synthesis import Codebook, render_frames
 from core.synthesis.unit_selection import mean_pose
 from core.viewing import (DesignError, SessionError, StimulusSpec, TestDesign, ViewingSession,
-                          build_report, condition_trajectory, create_test, import_ratings,
+                          build_report, condition_trajectory, create_test,
                           plan_stimuli, presentation_order, read_ratings_csv, render_stimuli,
                           viewer_seed, warp_times, write_html, write_ratings_csv)
 from core.speech.alignment import Segment

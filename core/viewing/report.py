@@ -25,7 +25,7 @@ from html import escape
 from pathlib import Path
 
 from core.viewing.ratings import Rating, RatingsError, read_ratings_csv
-from core.viewing.statistics import KruskalResult, WilcoxonResult, dunn_holm, kruskal_conditions
+from core.viewing.statistics import KruskalResult, WilcoxonResult, dunn_holm
 
 __all__ = ["ConditionTable", "TestReport", "test_ratings", "import_ratings", "build_report",
            "write_ratings_csv", "write_html", "paper_text", "PAPER_TABLES"]

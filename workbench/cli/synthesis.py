@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench.cli.common import CommandError, open_store, progress_bar
+from workbench.cli.common import CommandError, progress_bar
 
 
 def add_codebook(sub) -> None:

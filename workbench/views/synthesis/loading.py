@@ -14,7 +14,7 @@ from pathlib import Path
 from workbench.jobs import error_text
 
 __all__ = ["NotReady", "read_codebook", "read_manifest", "match_model", "parameter_names",
-           "sentence_text", "sentence_video", "frame_size", "talker_frame_size", "CODEBOOK_FILE",
+           "sentence_text", "frame_size", "talker_frame_size", "CODEBOOK_FILE",
            "MODEL_FILE", "NO_PROJECT_TEXT"]
 
 CODEBOOK_FILE = "codebook.npz"
@@ -96,20 +96,6 @@ def sentence_text(manifest: dict, codebook, sid: str) -> str:
     if not text:
         text = " ".join(w.word for w in codebook.alignments[sid].words)
     return text
-
-
-def sentence_video(manifest: dict, directory: Path, project, sid: str) -> Path | None:
-    """The held-out sentence's video: from project.json, else the store's media."""
-    video = _sentence_entry(manifest, sid).get("video")
-    if video and (directory / video).is_file():
-        return directory / video
-    if project is not None:
-        try:
-            p = Path(project.media_path(sid))
-            return p if p.is_file() else None
-        except Exception:
-            return None
-    return None
 
 
 def talker_frame_size(project, codebook):

@@ -313,7 +313,9 @@ class SynthView(QtWidgets.QWidget):
 
     def sentence_video(self, sid: str) -> Path | None:
         """The held-out sentence's video: from project.json, else the store's media."""
-        return loading.sentence_video(self._manifest, self.directory, self.session.project, sid)
+        from core.synthesis.sources import sentence_video
+
+        return sentence_video(self.directory, sid) if self.directory is not None else None
 
     def frame_size(self):
         """(H, W) of the frames: the project's frame size (as ``workbench``'s make_video)."""
