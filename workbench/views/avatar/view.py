@@ -187,7 +187,7 @@ class AvatarView(QtWidgets.QWidget):
                 self.say(f"No model to animate: {why}")
                 self._set_enabled()
                 return
-            note = f"The project's model, posable but silent: {why} "
+            note = f"The project's model, posable but silent: {why.rstrip('.')}. "
         self.speak_panel.set_sentences(sentences)
         self._list_media()
         self.set_talker(model, note=note)
