@@ -224,3 +224,35 @@ def test_a_local_clusters_workers_allocate_as_pool_workers_do(base, tmp_path):
         assert set(w.pool.run(_malloc_env).values()) == {None}
     finally:
         w.close()
+
+
+def test_a_worker_killed_mid_run_is_replaced_and_its_chunks_tracked_again(base, tmp_path):
+    """A worker process that dies (here SIGKILLed, as the out-of-memory killer does) breaks a
+    process pool; the run starts a new pool for the chunks lost with it and ends with every
+    frame tracked once and no error."""
+    import multiprocessing
+    import threading
+
+    from core.tracking import run_batch
+
+    d = _copy(base, tmp_path)
+    out, started = {}, threading.Event()
+
+    def progress(f, message):
+        if "tracked" in message or f > 0.05:
+            started.set()
+
+    def run():
+        out["summary"] = run_batch(d, media=TRACK, workers=2, progress=progress,
+                                   settings={"chunk_frames": 25})
+    th = threading.Thread(target=run)
+    th.start()
+    assert started.wait(120)
+    victims = [c for c in multiprocessing.active_children() if c.is_alive()]
+    assert victims
+    os.kill(victims[0].pid, signal.SIGKILL)
+    th.join(300)
+    assert not th.is_alive()
+    s = out["summary"]
+    assert s["errors"] == [], s["errors"]
+    _check_tracked_once(d, TRACK)

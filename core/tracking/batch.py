@@ -96,6 +96,8 @@ def _warm(project_dir: str, model_id: int, settings: dict) -> None:
 
 
 _MALLOPT_DONE = False
+#: how many times a broken process pool is replaced in one run (:meth:`_Workers._run_pool`).
+POOL_RESTARTS = 2
 
 
 def _heap_arrays() -> None:
@@ -159,12 +161,17 @@ class _Workers:
                                              allow_other_workers=False)
                             for w in self.pool.scheduler_info()["workers"]]
         elif workers > 1:
-            import multiprocessing
+            self._warm_args = warm
+            self._new_pool()
 
-            from core.fitting.blas import pin_process  # one BLAS thread per worker process
-            self.pool = ProcessPoolExecutor(workers, initializer=pin_process,
-                                            mp_context=multiprocessing.get_context("spawn"))
-            self.warming = [self.pool.submit(_warm, *warm) for _ in range(workers)]
+    def _new_pool(self) -> None:
+        """A spawned process pool of ``workers``, each warmed (:func:`_warm`)."""
+        import multiprocessing
+
+        from core.fitting.blas import pin_process  # one BLAS thread per worker process
+        self.pool = ProcessPoolExecutor(self.workers, initializer=pin_process,
+                                        mp_context=multiprocessing.get_context("spawn"))
+        self.warming = [self.pool.submit(_warm, *self._warm_args) for _ in range(self.workers)]
 
     @property
     def address(self) -> str | None:
@@ -189,14 +196,13 @@ class _Workers:
                     yield t, None, f"{type(exc).__name__}: {exc}"
                 note(t)
             return
-        if self.scheduler:
-            from distributed import as_completed
-            futs = {self.pool.submit(_dask_chunk, *args, *t, None, None, starts[t[0]],
-                                     pure=False): t for t in tasks}
-        else:
-            from concurrent.futures import as_completed
-            futs = {self.pool.submit(run_chunk, *args, *t, starts=starts[t[0]]): t
-                    for t in tasks}
+        if not self.scheduler:
+            yield from self._run_pool(tasks, args, starts, note,
+                                      lambda m: rep.step(done[0] / max(total, 1), m))
+            return
+        from distributed import as_completed
+        futs = {self.pool.submit(_dask_chunk, *args, *t, None, None, starts[t[0]],
+                                 pure=False): t for t in tasks}
         try:
             for fut in as_completed(list(futs)):
                 try:
@@ -206,8 +212,52 @@ class _Workers:
                 yield futs[fut], res, err
                 note(futs[fut])
         except BaseException:
-            (self.pool.cancel(list(futs)) if self.scheduler else [f.cancel() for f in futs])
+            self.pool.cancel(list(futs))
             raise
+
+    def _run_pool(self, tasks, args, starts, note, say):
+        """The process pool's :meth:`run`. A worker that dies (killed, out of memory, a
+        crash) breaks the whole pool: the tasks that were lost with it are run again on a new
+        pool, up to :data:`POOL_RESTARTS` times, then reported as errors."""
+        from concurrent.futures import as_completed
+        from concurrent.futures.process import BrokenProcessPool
+
+        pending, restarts = list(tasks), 0
+        while pending:
+            futs, lost = {}, []
+            for t in pending:
+                try:
+                    futs[self.pool.submit(run_chunk, *args, *t, starts=starts[t[0]])] = t
+                except BrokenProcessPool:
+                    lost.append(t)
+            try:
+                for fut in as_completed(list(futs)):
+                    try:
+                        res, err = fut.result(), None
+                    except BrokenProcessPool:
+                        lost.append(futs[fut])
+                        continue
+                    except Exception as exc:
+                        res, err = None, f"{type(exc).__name__}: {exc}"
+                    yield futs[fut], res, err
+                    note(futs[fut])
+            except BaseException:
+                for f in futs:
+                    f.cancel()
+                raise
+            if not lost:
+                return
+            restarts += 1
+            if restarts > POOL_RESTARTS:
+                for t in lost:
+                    yield t, None, (f"a worker process died while tracking it ({restarts} "
+                                    "times: killed, out of memory or crashed)")
+                    note(t)
+                return
+            say(f"a worker process died: {len(lost)} chunks again on a new pool")
+            self.pool.shutdown(wait=False, cancel_futures=True)
+            self._new_pool()
+            pending = lost
 
     def close(self) -> None:
         if self.scheduler and self.pool is not None:
