@@ -75,6 +75,16 @@ def test_view_plays_turns_and_switches(qtbot, view, utterance):
     assert np.abs(view.image.astype(int) - before).mean() > 2
     view.pose_panel.sliders["pitch"].setValue(15)
     assert view._pose[1] == 15
+    # the x slider moves the head to the right on screen, the Front button brings it back
+    def centre_x(img):
+        face = img.astype(int).sum(-1) > 30
+        return np.nonzero(face)[1].mean()
+    x0 = centre_x(view.image)
+    view.pose_panel.shift_sliders["x"].setValue(60)
+    assert view._shift == (60.0, 0.0, 0.0) and centre_x(view.image) > x0 + 20
+    qtbot.mouseClick(view.pose_panel.reset_button, LEFT)
+    assert view._shift == (0.0, 0.0, 0.0) and view._pose == (0.0, 0.0, 0.0)
+    view.pose_panel.sliders["pitch"].setValue(15)
     # wireframe and constrained vertices switch on drawn pixels
     plain = view.image.copy()
     view.display.wireframe.setChecked(True)

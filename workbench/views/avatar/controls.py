@@ -60,10 +60,14 @@ class SpeakPanel(QtWidgets.QGroupBox):
 
 
 class PosePanel(QtWidgets.QGroupBox):
-    """Yaw, pitch and roll sliders (degrees). ``poseChanged(float, float, float)``."""
+    """Yaw, pitch and roll sliders (degrees), ``poseChanged(float, float, float)``, and the
+    head's translation (world pixels: x right, y down, z toward the camera),
+    ``shiftChanged(float, float, float)``."""
 
     poseChanged = QtCore.Signal(float, float, float)
+    shiftChanged = QtCore.Signal(float, float, float)
     LIMITS = {"yaw": 60, "pitch": 40, "roll": 40}
+    SHIFTS = {"x": 100, "y": 100, "z": 200}
 
     def __init__(self, parent=None):
         super().__init__("Head pose (drag the face to turn it)", parent)
@@ -82,9 +86,35 @@ class PosePanel(QtWidgets.QGroupBox):
             lay.addRow(name, row)
             s.valueChanged.connect(self._changed)
             self.sliders[name], self.labels[name] = s, lab
+        self.shift_sliders: dict[str, QtWidgets.QSlider] = {}
+        for name, lim in self.SHIFTS.items():
+            s = QtWidgets.QSlider(QtCore.Qt.Orientation.Horizontal)
+            s.setRange(-lim, lim)
+            s.setObjectName(f"shift_{name}")
+            s.setToolTip(f"move the head along {name} (pixels: x right, y down, z toward the "
+                         "camera)")
+            lab = QtWidgets.QLabel("0")
+            lab.setMinimumWidth(30)
+            row = QtWidgets.QHBoxLayout()
+            row.addWidget(s, 1)
+            row.addWidget(lab)
+            lay.addRow(f"move {name}", row)
+            s.valueChanged.connect(lambda v, lab=lab: (lab.setText(f"{v:d}"),
+                                                       self.shiftChanged.emit(*self.shift())))
+            self.shift_sliders[name] = s
         self.reset_button = QtWidgets.QPushButton("Front")
-        self.reset_button.clicked.connect(lambda: self.set_pose(0, 0, 0))
+        self.reset_button.clicked.connect(self.reset)
         lay.addRow(self.reset_button)
+
+    def shift(self) -> tuple[float, float, float]:
+        """The head's translation (tx, ty, tz), world pixels."""
+        return tuple(float(self.shift_sliders[n].value()) for n in ("x", "y", "z"))
+
+    def reset(self) -> None:
+        """Face the camera, in the middle."""
+        for s in self.shift_sliders.values():
+            s.setValue(0)
+        self.set_pose(0, 0, 0)
 
     def pose(self) -> tuple[float, float, float]:
         return tuple(float(self.sliders[n].value()) for n in ("yaw", "pitch", "roll"))

@@ -12,10 +12,10 @@ p(0), Eq. 7, texture coordinates). Then:
   with the recording's sound); either plays with its audio (the Synthesis view's
   :class:`Playback` clock: the frame follows the sound; silent on a timer without a device);
 * the head turns with the yaw / pitch / roll sliders or by dragging the face (1 degree per
-  2 px); switches draw the texture, the wireframe, the constrained vertices, simple lighting,
+  2 px), and moves with the x / y / z sliders (world pixels); switches draw the texture, the wireframe, the constrained vertices, simple lighting,
   and choose a perspective or orthographic camera;
 * **Export mp4** renders the utterance along a yaw path (``0:-30,END:30``: seconds:degrees,
-  ``END`` the utterance's end; pitch and roll from the sliders) with its audio, in a background
+  ``END`` the utterance's end; pitch, roll and translation from the sliders) with its audio, in a background
   job with progress and Cancel (its own OpenGL context);
 * the **Correspondence** tab edits which mesh vertex each landmark belongs to
   (:mod:`workbench.views.avatar.editor`).
@@ -70,6 +70,7 @@ class AvatarView(QtWidgets.QWidget):
         self.frame = 0
         self.image: np.ndarray | None = None
         self._pose = (0.0, 0.0, 0.0)
+        self._shift = (0.0, 0.0, 0.0)          # head translation (tx, ty, tz), world px
         self._counter = 0
         self._tmp = tempfile.TemporaryDirectory(prefix="tfw-avatar-")
         self.playback = Playback(self, audio=audio)
@@ -124,6 +125,7 @@ class AvatarView(QtWidgets.QWidget):
         outer.addWidget(self.tabs, 1)
         self.speak_panel.speak.connect(self.speak)
         self.pose_panel.poseChanged.connect(self._pose_changed)
+        self.pose_panel.shiftChanged.connect(self._shift_changed)
         self.display.changed.connect(self._options_changed)
         self.export_panel.export.connect(self.export)
         self.canvas.dragged.connect(self._dragged)
@@ -289,6 +291,10 @@ class AvatarView(QtWidgets.QWidget):
             self.editor.refresh()
         self.show_frame(self.frame)
 
+    def _shift_changed(self, tx, ty, tz) -> None:
+        self._shift = (tx, ty, tz)
+        self.show_frame(self.frame)
+
     def _dragged(self, dx: float, dy: float) -> None:
         self.pose_panel.turn(dx * DEGREES_PER_PX, -dy * DEGREES_PER_PX)
 
@@ -312,7 +318,8 @@ class AvatarView(QtWidgets.QWidget):
         self.frame = int(i)
         o = self.display.options()
         try:
-            self.image = self.avatar.frame(row, self._pose, textured=o["textured"],
+            self.image = self.avatar.frame(row, (*self._pose, *self._shift),
+                                           textured=o["textured"],
                                            wireframe=o["wireframe"], lighting=o["lighting"],
                                            points=self.avatar.mesh.constrained if o["points"]
                                            else None)
@@ -329,8 +336,8 @@ class AvatarView(QtWidgets.QWidget):
         return Path(got) if got else None
 
     def export(self, yaw_spec: str) -> None:
-        """Render the utterance along the yaw path (pitch, roll from the sliders) to an mp4
-        with its audio, in a background job with its own OpenGL context."""
+        """Render the utterance along the yaw path (pitch, roll and translation from the
+        sliders) to an mp4 with its audio, in a background job with its own OpenGL context."""
         if self.utterance is None or self.jobs.busy():
             return
         path = self.ask_export_path()
@@ -349,6 +356,7 @@ class AvatarView(QtWidgets.QWidget):
         except ValueError as exc:
             self._failed(str(exc))
             return
+        poses[:, 3:6] = self._shift              # the head where the sliders put it
 
         job = Job(export_work(path, utt, model, poses, self.SIZE, o), self)
         job.succeeded.connect(self._exported)
