@@ -209,13 +209,15 @@ def _malloc_env():
     return os.environ.get("MALLOC_TRIM_THRESHOLD_")
 
 
-def test_a_local_clusters_workers_allocate_as_pool_workers_do(base, tmp_path):
+def test_a_local_clusters_workers_allocate_as_pool_workers_do(base, tmp_path, monkeypatch):
     """Dask's nannies set MALLOC_TRIM_THRESHOLD_ in their workers, which turns off glibc's
-    dynamic mmap threshold (a fresh mmap per array: 150 instead of 230 frames/s on GRID); the
-    LocalCluster `workbench track --dask local` starts leaves it unset."""
+    dynamic mmap threshold (a fresh mmap per array: 150 instead of 230 frames/s on GRID), and
+    leave it in their own process's environment; the LocalCluster `workbench track --dask
+    local` starts leaves it unset, even after another Dask cluster ran in the process."""
     pytest.importorskip("distributed")
     from core.tracking.batch import _Workers
 
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "65536")   # as an earlier nanny leaves it
     d = _copy(base, tmp_path)
     with Project.open(d) as p:
         model_id = p.models()[-1].id

@@ -54,7 +54,7 @@ from core.tracking.learn import learn_thresholds, model_sources
 from core.tracking.tracker import Thresholds, Tracker, TrackSettings
 from core.tracking.tracks import (TrackError, TrackSummary, _model_and_fitter, _model_row, _open,
                                   _part, _ranges, _starts, _tracked_mask, coverage, load_track,
-                                  plan_chunks, track_media, track_range)
+                                  plan_chunks, stored_chunk, track_media, track_range)
 
 #: Dask's nannies set MALLOC_TRIM_THRESHOLD_=65536 in their workers' environment; setting it
 #: at all turns off glibc's dynamic mmap threshold, so every array above 128 KiB is a fresh
@@ -62,6 +62,16 @@ from core.tracking.tracks import (TrackError, TrackSummary, _model_and_fitter, _
 #: instead of 230 frames/s. A LocalCluster started here leaves it unset; on any cluster each
 #: worker also fixes the thresholds itself (:func:`_heap_arrays`).
 _TRIM_KEY = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
+_DASK_TRIM = "65536"
+
+
+def _drop_dask_trim() -> None:
+    """Remove the MALLOC_TRIM_THRESHOLD_ an earlier Dask nanny of this process left in its
+    environment (nannies ``os.environ.update`` it before spawning), so workers spawned now
+    (Dask's or the process pool's) do not inherit it; a value the user set is kept."""
+    import os
+    if os.environ.get("MALLOC_TRIM_THRESHOLD_") == _DASK_TRIM:
+        del os.environ["MALLOC_TRIM_THRESHOLD_"]
 
 __all__ = ["track_media", "track_range", "TrackSummary", "load_track", "run_batch", "run_chunk",
            "plan_chunks", "coverage", "TrackError"]
@@ -144,6 +154,7 @@ class _Workers:
 
                     import dask
                     from distributed import LocalCluster
+                    _drop_dask_trim()
                     with dask.config.set({"distributed.worker.profile.enabled": False,
                                           _TRIM_KEY: None}):
                         self.cluster = LocalCluster(
@@ -169,6 +180,7 @@ class _Workers:
         import multiprocessing
 
         from core.fitting.blas import pin_process  # one BLAS thread per worker process
+        _drop_dask_trim()
         self.pool = ProcessPoolExecutor(self.workers, initializer=pin_process,
                                         mp_context=multiprocessing.get_context("spawn"))
         self.warming = [self.pool.submit(_warm, *self._warm_args) for _ in range(self.workers)]
@@ -217,8 +229,9 @@ class _Workers:
 
     def _run_pool(self, tasks, args, starts, note, say):
         """The process pool's :meth:`run`. A worker that dies (killed, out of memory, a
-        crash) breaks the whole pool: the tasks that were lost with it are run again on a new
-        pool, up to :data:`POOL_RESTARTS` times, then reported as errors."""
+        crash) breaks the whole pool: of the tasks lost with it, those a worker stored before
+        the break are taken from the store, the others run again on a new pool, up to
+        :data:`POOL_RESTARTS` times, then reported as errors."""
         from concurrent.futures import as_completed
         from concurrent.futures.process import BrokenProcessPool
 
@@ -245,6 +258,15 @@ class _Workers:
                 for f in futs:
                     f.cancel()
                 raise
+            kept = []                # a lost task whose worker stored it before the pool broke
+            for t in lost:
+                res = stored_chunk(args[0], args[1], *t)
+                if res is None:
+                    kept.append(t)
+                else:
+                    yield t, res, None
+                    note(t)
+            lost = kept
             if not lost:
                 return
             restarts += 1

@@ -165,14 +165,36 @@ def track_range(project, tracker: Tracker, model_row, media, start: int = 0,
                     "thresholds": tracker.thresholds.to_dict(), **tracker.settings.to_dict()}
         row = project.add_track(m, res.arrays(), model=model_row, settings=settings)
         initial = None if (len(res.flags) == 0 or res.flags[-1] & FAILED) else lm[-1]
-        err = res.error[~res.annotated & np.isfinite(res.error)]
-        flagged = {name: int(((res.flags & bit) > 0).sum()) for bit, name in FLAG_NAMES.items()}
-        flagged["annotated"] = int(res.annotated.sum())
-        summary.add(TrackSummary(
-            m.name, len(res.frames), res.seconds, flagged,
-            int(((res.flags & (CHECKS | FAILED)) > 0).sum()), float(err.sum()), len(err),
-            [[a, b]], [row.id]))
+        summary.add(chunk_summary(m.name, res.arrays(), res.seconds, a, b, row.id))
     return summary
+
+
+def chunk_summary(media: str, arrays: Mapping[str, np.ndarray], seconds: float, start: int,
+                  stop: int, track_id: int) -> TrackSummary:
+    """The :class:`TrackSummary` of one stored chunk from its track arrays (``frames``,
+    ``flags``, ``error``, ``annotated``)."""
+    flags, error = np.asarray(arrays["flags"]), np.asarray(arrays["error"])
+    annotated = np.asarray(arrays["annotated"], bool)
+    err = error[~annotated & np.isfinite(error)]
+    flagged = {name: int(((flags & bit) > 0).sum()) for bit, name in FLAG_NAMES.items()}
+    flagged["annotated"] = int(annotated.sum())
+    return TrackSummary(media, len(arrays["frames"]), float(seconds), flagged,
+                        int(((flags & (CHECKS | FAILED)) > 0).sum()), float(err.sum()),
+                        len(err), [[start, stop]], [track_id])
+
+
+def stored_chunk(project_dir, model_id: int, media: str, start: int, stop: int) -> dict | None:
+    """The summary (:meth:`TrackSummary.to_dict`) of a chunk ``[start, stop)`` of ``media``
+    already stored by model ``model_id`` (a task whose worker died after storing it), or
+    None."""
+    from core.store.project import Project
+    with Project.open(project_dir) as p:
+        for t in p.tracks(media):
+            st = t.settings
+            if t.model_id == model_id and st.get("start") == start and st.get("stop") == stop:
+                return chunk_summary(media, p.get_arrays(t.arrays_hash), st.get("seconds", 0.0),
+                                     start, stop, t.id).to_dict()
+    return None
 
 
 def _model_row(project, model):
