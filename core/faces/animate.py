@@ -18,14 +18,13 @@ The displaced model (:func:`core.faces.displaced_model`) is drawn by
 """
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
 
 from core.faces.displace import displaced_model
 from core.faces.target import FaceError, TargetFace
-from core.media.progress import CancelFn, ProgressFn, Reporter
+from core.media.progress import CancelFn, ProgressFn
 from core.shape.align import procrustes
 
 __all__ = ["FaceBackdrop", "face_backdrop", "rigid_weights", "animate_frames",
@@ -128,22 +127,12 @@ def make_face_video(project_dir, face, out_mp4, *, text: str | None = None, phon
                     progress: ProgressFn | None = None, cancel: CancelFn | None = None) -> dict:
     """End to end for a target face: the input (:func:`core.synthesis.utterance_phones`) ->
     the talker's synthesis (the project's codebook) -> ``face`` (a stored face's name, or a
-    :class:`TargetFace`) speaking it in its own picture -> an H.264 mp4 with the audio.
-    Returns a summary like :func:`core.synthesis.make_video`'s."""
-    import tempfile
+    :class:`TargetFace`) speaking it in its own picture -> an H.264 mp4 with the audio
+    (:func:`core.synthesis.make_video` with ``render_as``). Returns its summary, with the
+    face's."""
+    from core.synthesis.render import make_video
 
-    from core.media.video import write_video
-    from core.synthesis.render import RenderError, utterance_phones, write_trajectory_csv
-    from core.synthesis.sources import SourceError, synthesis_inputs
-    from core.synthesis.unit_selection import synthesize_parameters
-
-    project, rep = Path(project_dir), Reporter(progress, cancel)
-    t = {"start": time.perf_counter()}
-    try:
-        inputs = synthesis_inputs(project)
-    except SourceError as exc:
-        raise RenderError(str(exc)) from None
-    cb, model = inputs.codebook, inputs.model
+    project = Path(project_dir)
     if isinstance(face, str):
         from core.faces.storage import load_face
         from core.store.project import Project
@@ -153,47 +142,25 @@ def make_face_video(project_dir, face, out_mp4, *, text: str | None = None, phon
                             "(workbench face add)")
         with Project.open(project) as p:
             face = load_face(p, face)
-    face = face.for_model(model)
-    bd = face_backdrop(model, face, backdrop)
-    t["load"] = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="synth-face-") as tmp:
-        rep.step(0.0, "phones and durations")
-        segs, sound, source = utterance_phones(text=text, phones=phones, audio=audio,
-                                               transcript=transcript, workdir=tmp)
-        t["input"] = time.perf_counter()
-        res = synthesize_parameters(cb, segs, n_best=n_best, context=context, smoothing=smoothing,
-                                    fps=float(cb.settings.get("fps", 25.0)))
-        t["synth"] = time.perf_counter()
-        from core.synthesis.render import render_frames
+    made = {}
 
-        dm = displaced_model(model, face, appearance=appearance, mouth_scale=mouth_scale,
-                             match_opening=match_opening)
-        bgs, poses = bd.for_frames(len(res))
-        frames = render_frames(dm, res.params, n_shape=res.n_shape, pose=poses, background=bgs,
-                               feather=feather)
-        audio_rate = None
-        if isinstance(sound, tuple):
-            sound, audio_rate = np.asarray(sound[0], np.float32), int(sound[1])
-        info = write_video(out_mp4, frames, res.fps, audio=sound, audio_rate=audio_rate,
-                           n_frames=len(res), progress=rep.sub(0.2, 1.0).step
-                           if progress or cancel else None, cancel=cancel)
-        t["video"] = time.perf_counter()
-    if csv_path is not None:
-        write_trajectory_csv(csv_path, res)
-    ms = lambda a, b: round((t[b] - t[a]) * 1e3, 1)
-    d = dm.metadata["displaced"]
-    return {"output": str(out_mp4), "source": source, "frames": info.n_frames, "fps": info.fps,
-            "duration": round(res.duration, 3), "audio": info.has_audio,
-            "phones": " ".join(s.phone for s in segs), "notes": inputs.notes + res.notes
-            + list(face.settings.get("notes", [])),
-            "face": face.name, "face_source": face.source, "backdrop": bd.kind,
-            "appearance": appearance, "mouth_scale": bool(mouth_scale),
-            "match_opening": bool(match_opening),
-            "mouth_ratio": round(d["mouth_ratio"], 4),
-            "carried_scale": round(d["carried_scale"], 4),
-            "composited_into": f"face {face.name}'s "
-                               f"{'video' if bd.kind == 'video' else 'picture'}",
-            "settings": res.settings, "csv": None if csv_path is None else str(csv_path),
-            "model": inputs.model_source,
-            "ms": {"load": ms("start", "load"), "input": ms("load", "input"),
-                   "synthesis": ms("input", "synth"), "render_and_encode": ms("synth", "video")}}
+    def render_as(model):
+        made["face"] = f = face.for_model(model)
+        made["model"] = displaced_model(model, f, appearance=appearance,
+                                        mouth_scale=mouth_scale, match_opening=match_opening)
+        made["backdrop"] = face_backdrop(model, f, backdrop)
+        return made["model"], made["backdrop"]
+
+    out = make_video(project, out_mp4, text=text, phones=phones, audio=audio,
+                     transcript=transcript, n_best=n_best, context=context, smoothing=smoothing,
+                     csv_path=csv_path, feather=feather, render_as=render_as,
+                     progress=progress, cancel=cancel)
+    f, d, kind = made["face"], made["model"].metadata["displaced"], made["backdrop"].kind
+    out.update({"notes": out["notes"] + list(f.settings.get("notes", [])),
+                "face": f.name, "face_source": f.source, "backdrop": kind,
+                "appearance": appearance, "mouth_scale": bool(mouth_scale),
+                "match_opening": bool(match_opening),
+                "mouth_ratio": round(d["mouth_ratio"], 4),
+                "carried_scale": round(d["carried_scale"], 4),
+                "composited_into": f"face {f.name}'s {'video' if kind == 'video' else 'picture'}"})
+    return out

@@ -265,7 +265,7 @@ def open_background(path):
 def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, audio=None,
                transcript: str | None = None, n_best: int = 3, context: int = 1,
                smoothing="gcv", csv_path=None, background=None, backdrop: str | None = None,
-               on_black: bool = False, feather: float = 3.0,
+               on_black: bool = False, feather: float = 3.0, render_as=None,
                progress: ProgressFn | None = None, cancel: CancelFn | None = None) -> dict:
     """End to end: input (see :func:`utterance_phones`) -> synthesis -> mp4 with its audio.
 
@@ -280,7 +280,10 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
     * ``background`` (an image or video file, :func:`open_background`): composited into it at
       the codebook's mean pose, a shorter video holding its last frame;
     * ``on_black`` (or a sample project without either): the face patch on black in the
-      project's frame size, as in the paper's viewing tests.
+      project's frame size, as in the paper's viewing tests;
+    * ``render_as(model) -> (model, scene)``: another face speaks (:mod:`core.faces`): the
+      talker's model is replaced by the returned one (same parameters) and the frames go into
+      ``scene.for_frames(n) -> (frames, poses)`` with the ``feather``.
 
     Returns a summary (frames, notes, timings, the backdrop used...).
     """
@@ -299,6 +302,9 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
         raise RenderError(str(exc)) from None
     t["load"] = time.perf_counter()
     cb, model = inputs.codebook, inputs.model
+    scene = None
+    if render_as is not None:
+        model, scene = render_as(model)
     bg = None if background is None or on_black else open_background(background)
     with tempfile.TemporaryDirectory(prefix="synth-") as tmp:
         rep.step(0.0, "phones and durations")
@@ -309,7 +315,10 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
                                     fps=float(cb.settings.get("fps", 25.0)))
         t["synth"] = time.perf_counter()
         pose, used, blend = None, None, 0.0
-        if bg is None and not on_black and (inputs.talker or backdrop) and inputs.is_store:
+        if scene is not None:
+            bg, pose = scene.for_frames(len(res))
+            blend = feather
+        elif bg is None and not on_black and (inputs.talker or backdrop) and inputs.is_store:
             rep.step(0.15, "reading the talker's video")
             try:
                 bd = talker_backdrop(project, cb, len(res), sentence=backdrop)
