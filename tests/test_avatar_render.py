@@ -116,6 +116,11 @@ def test_video_along_a_yaw_path_with_audio(avatar, params, tmp_path):
     assert got.has_audio and got.audio_duration > 0.2
     with pytest.raises(ValueError, match="seconds:degrees"):
         pose_path(times, yaw="left")
+    # END is the last time, as the README's `workbench avatar ... --yaw-path 0:-30,END:30`
+    end = pose_path(times, yaw="0:-30,END:30")
+    assert end[0, 0] == -30 and end[-1, 0] == pytest.approx(30, abs=1e-6)
+    assert end[len(times) // 2, 0] == pytest.approx(-30 + 60 * times[len(times) // 2]
+                                                    / times[-1], abs=0.2)
 
 
 def test_pose_track_csv(tmp_path):

@@ -51,14 +51,23 @@ def parse_key_poses(spec: str, what: str = "yaw") -> list[tuple[float, float]]:
     return sorted(keys)
 
 
+def resolve_end(spec: str, end: float) -> str:
+    """``END`` in a key-pose path (``0:-30,END:30``) -> ``end`` seconds (the utterance's)."""
+    import re
+    return re.sub(r"\bEND\b", f"{end:.3f}", spec or "", flags=re.IGNORECASE)
+
+
 def pose_path(times, *, yaw: str | list = "", pitch: str | list = "", roll: str | list = ""
               ) -> np.ndarray:
     """(n, 6) head poses (yaw, pitch, roll, tx, ty, tz) at ``times`` (n,) seconds, each angle
-    linearly interpolated between its key poses (held before the first and after the last)."""
+    linearly interpolated between its key poses (held before the first and after the last);
+    ``END`` in a path is the last time."""
     times = np.asarray(times, float)
     out = np.zeros((len(times), 6))
+    end = float(times[-1]) if len(times) else 0.0
     for col, (name, spec) in enumerate((("yaw", yaw), ("pitch", pitch), ("roll", roll))):
-        keys = parse_key_poses(spec, name) if isinstance(spec, str) else list(spec)
+        keys = parse_key_poses(resolve_end(spec, end), name) if isinstance(spec, str) \
+            else list(spec)
         if keys:
             t, a = np.array(keys, float).T
             out[:, col] = np.interp(times, t, a)

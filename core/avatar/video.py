@@ -48,9 +48,10 @@ def avatar_utterance(project_dir, *, text: str | None = None, phones=None, audio
     CMUdict are refused unless ``lts`` (Festival would only guess them by letter-to-sound
     rules), as in the Synthesis view.
     """
-    from core.synthesis.render import RenderError, utterance_phones
+    from core.synthesis.render import RenderError
     from core.synthesis.sources import SourceError, synthesis_inputs
     from core.synthesis.unit_selection import SynthError, synthesize_parameters
+    from core.synthesis.utterance import request_phones
 
     rep = Reporter(progress, cancel)
     try:
@@ -59,27 +60,25 @@ def avatar_utterance(project_dir, *, text: str | None = None, phones=None, audio
         raise RenderError(str(exc)) from None
     cb = inputs.codebook
     workdir = Path(workdir or tempfile.mkdtemp(prefix="tfw-avatar-"))
+    workdir.mkdir(parents=True, exist_ok=True)
     rep.step(0.05, "phones and durations")
-    exclude = ()
     if sentence is not None:
         if any(v is not None for v in (text, phones, transcript)):
             raise RenderError("a held-out sentence goes alone (no text, phones or transcript)")
-        if sentence not in cb.alignments:
-            raise RenderError(f"no sentence {sentence!r} in the codebook (have "
-                              f"{', '.join(sorted(cb.alignments)[:5])}...)")
-        segs, sound, source, label = list(cb.alignments[sentence].phones), audio, "held-out", \
-            sentence
-        exclude = (sentence,)
+        request = {"mode": "heldout", "sentence": sentence}
+    elif text is not None:
+        request = {"mode": "text", "text": text, "lts": lts}
+    elif phones is not None:
+        request = {"mode": "phones", "phones": phones, "audio": audio}
+    elif transcript is not None:
+        request = {"mode": "audio", "audio": audio, "transcript": transcript}
     else:
-        if text is not None and not lts:
-            from core.synthesis.utterance import _check_words
-
-            if not text.strip():
-                raise RenderError("type a sentence to speak")
-            _check_words(text)
-        segs, sound, source = utterance_phones(text=text, phones=phones, audio=audio,
-                                               transcript=transcript, workdir=workdir)
-        label = text or transcript or str(phones)
+        raise RenderError("give text, a phone file, audio with its transcript, or a held-out "
+                          "sentence")
+    segs, sound, source, label, held = request_phones(request, cb, workdir)
+    if held is not None and audio is not None:
+        sound = Path(audio)                    # a held-out sentence with the sound given
+    exclude = (held,) if held else ()
     rep.step(0.5, "unit selection")
     fps = float(cb.settings.get("fps", 25.0))
     res = synthesize_parameters(cb, segs, n_best=n_best, context=context, smoothing=smoothing,

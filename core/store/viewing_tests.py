@@ -120,9 +120,11 @@ class ViewingTestStore:
 
     def get_viewing_test(self, name: str) -> ViewingTestRow:
         """The test named ``name``; :class:`StoreError` listing the stored ones if absent."""
-        for t in self.viewing_tests():
-            if t.name == name:
-                return t
+        rows = self._q("SELECT id, name, design, version, definition, created FROM "
+                       "viewing_tests WHERE name = ?", (str(name),))
+        if rows:
+            r = rows[0]
+            return ViewingTestRow(r[0], r[1], r[2], r[3], json.loads(r[4]), r[5])
         have = ", ".join(t.name for t in self.viewing_tests()) or "none"
         raise StoreError(f"{self.directory}: no viewing test named {name!r} (stored: {have})")
 

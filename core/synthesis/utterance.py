@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Utterance", "compute_utterance", "reweight_codebook"]
+__all__ = ["Utterance", "compute_utterance", "request_phones", "reweight_codebook"]
 
 
 @dataclass(eq=False)
@@ -74,31 +74,14 @@ def _check_words(text: str) -> None:
                          "'Allow words outside CMUdict'.")
 
 
-def compute_utterance(request: dict, codebook, model, *, n_best: int = 3, context: int = 1,
-                      smoothing="gcv", gamma: float | None = None, fps: float | None = None,
-                      size=None, workdir=None, composite: dict | None = None, progress=None,
-                      cancel=None) -> Utterance:
-    """Input -> phones -> parameters (Section 4) -> frames, off the GUI thread (no Qt).
+def request_phones(request: dict, codebook, workdir) -> tuple:
+    """``(segments, soundtrack or None, source, label, held-out sentence or None)`` of a
+    request (:func:`compute_utterance`'s): Festival, a phone file, forced alignment, or a
+    held-out sentence's own phones (its ``video``'s sound, when given, into ``workdir``).
+    ``ValueError`` says what is missing."""
+    from core.synthesis.render import utterance_phones
 
-    ``request``: ``{"mode": "text", "text", "lts"}``, ``{"mode": "phones", "phones", "audio"}``,
-    ``{"mode": "audio", "audio", "transcript"}`` or ``{"mode": "heldout", "sentence", "video"}``.
-    ``codebook`` the loaded codebook (``gamma`` re-weights it, :func:`reweight_codebook`);
-    ``size`` (H, W) of the frames (None: the landmarks' extent); files go to ``workdir``.
-    ``composite``: ``{"directory": project store, "feather": px}`` puts the face into the
-    talker's own video (:func:`core.synthesis.composite.talker_backdrop`: a held-out
-    sentence's own recording, else a training sentence long enough), at each backdrop frame's
-    head pose; None renders the face on black.
-    """
-    from core.media.progress import Reporter
-    from core.synthesis.render import render_frames, utterance_phones
-    from core.synthesis.unit_selection import SynthError, synthesize_parameters
-
-    rep = Reporter(progress, cancel)
-    workdir = Path(workdir or tempfile.mkdtemp(prefix="tfw-utt-"))
-    workdir.mkdir(parents=True, exist_ok=True)
-    fps = float(fps or codebook.settings.get("fps", 25.0))
-    mode, sid, video = request.get("mode"), None, None
-    rep.step(0.0, "phones and durations")
+    mode, sid = request.get("mode"), None
     if mode == "text":
         text = (request.get("text") or "").strip()
         if not text:
@@ -143,6 +126,35 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int = 3, contex
                 audio = None
     else:
         raise ValueError(f"unknown input mode {mode!r}")
+    return segs, (Path(audio) if audio else None), source, label, sid
+
+
+def compute_utterance(request: dict, codebook, model, *, n_best: int = 3, context: int = 1,
+                      smoothing="gcv", gamma: float | None = None, fps: float | None = None,
+                      size=None, workdir=None, composite: dict | None = None, progress=None,
+                      cancel=None) -> Utterance:
+    """Input -> phones -> parameters (Section 4) -> frames, off the GUI thread (no Qt).
+
+    ``request``: ``{"mode": "text", "text", "lts"}``, ``{"mode": "phones", "phones", "audio"}``,
+    ``{"mode": "audio", "audio", "transcript"}`` or ``{"mode": "heldout", "sentence", "video"}``.
+    ``codebook`` the loaded codebook (``gamma`` re-weights it, :func:`reweight_codebook`);
+    ``size`` (H, W) of the frames (None: the landmarks' extent); files go to ``workdir``.
+    ``composite``: ``{"directory": project store, "feather": px}`` puts the face into the
+    talker's own video (:func:`core.synthesis.composite.talker_backdrop`: a held-out
+    sentence's own recording, else a training sentence long enough), at each backdrop frame's
+    head pose; None renders the face on black.
+    """
+    from core.media.progress import Reporter
+    from core.synthesis.render import render_frames
+    from core.synthesis.unit_selection import SynthError, synthesize_parameters
+
+    rep = Reporter(progress, cancel)
+    workdir = Path(workdir or tempfile.mkdtemp(prefix="tfw-utt-"))
+    workdir.mkdir(parents=True, exist_ok=True)
+    fps = float(fps or codebook.settings.get("fps", 25.0))
+    rep.step(0.0, "phones and durations")
+    segs, audio, source, label, sid = request_phones(request, codebook, workdir)
+    video = request.get("video") if sid else None
     rep.step(0.12, "unit selection")
     cb = codebook if gamma is None else reweight_codebook(codebook, gamma)
     res = synthesize_parameters(cb, segs, n_best=n_best, context=context, smoothing=smoothing,

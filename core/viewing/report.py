@@ -142,9 +142,13 @@ def _p_is(p) -> str:
 
 def test_ratings(project, name: str) -> list[Rating]:
     """The test's stored ratings joined with their stimuli's condition and sentence."""
-    stim = {s.stimulus: s for s in project.stimuli(name)}
+    return _join(project.ratings(name), project.stimuli(name))
+
+
+def _join(rows, stimuli) -> list[Rating]:
+    stim = {s.stimulus: s for s in stimuli}
     return [Rating(r.viewer, r.stimulus, stim[r.stimulus].condition, stim[r.stimulus].sentence,
-                   r.rating) for r in project.ratings(name)]
+                   r.rating) for r in rows]
 
 
 def import_ratings(project, name: str, path) -> int:
@@ -181,10 +185,11 @@ def build_report(project, name: str) -> TestReport:
 
     test = project.get_viewing_test(name)
     conds = list(test.definition["design"]["conditions"])
-    ratings = test_ratings(project, name)
+    stimuli = project.stimuli(name)
+    ratings = _join(project.ratings(name), stimuli)
     viewers = list(dict.fromkeys(r.viewer for r in ratings))
     rep = TestReport(name, test.design, test.version, viewers, ratings, conds,
-                     expected=len(project.stimuli(name)) * max(len(viewers), 1))
+                     expected=len(stimuli) * max(len(viewers), 1))
     have = {r.condition for r in ratings}
     if test.design == "dscqs":
         rep.paired = paired_table(ratings, conds[0], conds[1]) if ratings else {}

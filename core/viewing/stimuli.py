@@ -226,24 +226,26 @@ def render_stimuli(directory, name: str, *, crf: int = 20, feather: float = 3.0,
                                                                           "codebook.npz")):
         raise StimulusError(f"{directory / 'codebook.npz'} changed since test {name!r} was "
                             "defined; define a new test for the new codebook")
-    done, cache = [], {}
-    with tempfile.TemporaryDirectory(prefix="viewing-") as tmp:
+    done, cache, still = [], {}, mean_pose(cb)
+    with tempfile.TemporaryDirectory(prefix="viewing-") as tmp, Project.open(directory) as p:
         for i, row in enumerate(sorted(todo, key=lambda r: (r.sentence, r.condition))):
             sub = rep.sub(i / max(len(todo), 1), (i + 1) / max(len(todo), 1))
             sub.step(0.0, f"stimulus {i + 1}/{len(todo)}")
             sid = row.sentence
-            if sid not in cache:
+            if sid not in cache:          # once per sentence: its sound and its video
                 cache.clear()
-                cache[sid] = _sentence_inputs(directory, cb, sid, design, Path(tmp))
-            segs, audio = cache[sid]
-            x = condition_trajectory(cb, sid, row.condition, design,
-                                     segs if design.audio == "festival" else None)
-            pose, bgs, blend = mean_pose(cb), None, 0.0
-            if design.face == "video":
+                segs, audio = _sentence_inputs(directory, cb, sid, design, Path(tmp))
                 try:
-                    bd = talker_backdrop(directory, cb, len(x), sentence=sid)
+                    bd = talker_backdrop(directory, cb, 1, sentence=sid) \
+                        if design.face == "video" else None
                 except ValueError as exc:
                     raise StimulusError(str(exc)) from None
+                cache[sid] = segs, audio, bd
+            segs, audio, bd = cache[sid]
+            x = condition_trajectory(cb, sid, row.condition, design,
+                                     segs if design.audio == "festival" else None)
+            pose, bgs, blend = still, None, 0.0
+            if bd is not None:
                 bgs, pose = bd.for_frames(len(x))
                 blend = feather
             frames = render_frames(model, x, n_shape=cb.n_shape, pose=pose, background=bgs,
@@ -253,8 +255,7 @@ def render_stimuli(directory, name: str, *, crf: int = 20, feather: float = 3.0,
             out.parent.mkdir(parents=True, exist_ok=True)
             write_video(out, frames, design.fps, audio=audio, crf=crf, n_frames=len(x),
                         progress=sub.sub(0.05, 1.0).step, cancel=cancel)
-            with Project.open(directory) as p:
-                p.set_stimulus_rendered(name, row.stimulus, file_sha256(out))
+            p.set_stimulus_rendered(name, row.stimulus, file_sha256(out))
             done.append(str(out))
     rep.step(1.0, f"{len(done)} stimuli rendered, {kept} kept")
     return {"rendered": len(done), "kept": kept, "files": done}

@@ -44,8 +44,9 @@ def add_avatar(sub) -> None:
     av.add_argument("--first", type=int, help="with --media: first frame number")
     av.add_argument("--last", type=int, help="with --media: last frame number")
     av.add_argument("--yaw-path", default="", metavar="T:DEG,...",
-                    help="head yaw key poses, seconds:degrees (e.g. '0:-30,2:30'; + turns the "
-                         "nose to the viewer's right); linear between keys")
+                    help="head yaw key poses, seconds:degrees (e.g. '0:-30,END:30', END the "
+                         "utterance's end; + turns the nose to the viewer's right); linear "
+                         "between keys")
     av.add_argument("--pitch-path", default="", metavar="T:DEG,...", help="nose up +")
     av.add_argument("--roll-path", default="", metavar="T:DEG,...",
                     help="counter-clockwise on screen +")
@@ -100,7 +101,8 @@ def cmd_avatar(args) -> int:
             lighting=args.lighting, wireframe=args.wireframe, points=args.points,
             correspondence=args.correspondence, length=args.length, n_best=args.n,
             text=args.text, phones=args.phones, audio=args.audio, transcript=args.transcript,
-            sentence=args.sentence, **({"lts": True} if args.lts else {}), yaws=yaws, frame=args.frame, pose_track=args.pose_track,
+            sentence=args.sentence, **({"lts": True} if args.lts else {}), yaws=yaws,
+            frame=args.frame, pose_track=args.pose_track,
             **({"media": args.media, "first": args.first, "last": args.last}
                if args.media else {}), progress=progress_bar(args))
     except (AvatarError, CorrespondenceError, MeshError, RendererError, RenderError, SynthError,

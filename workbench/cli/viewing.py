@@ -132,11 +132,11 @@ def cmd_list(args: argparse.Namespace) -> int:
         if not tests:
             print("no viewing tests (define one with  workbench viewing-test create)")
         for t in tests:
-            stims = p.stimuli(t.name)
+            stims, ratings = p.stimuli(t.name), p.ratings(t.name)
             rendered = sum(1 for s in stims if s.sha256)
-            viewers = {r.viewer for r in p.ratings(t.name)}
+            viewers = {r.viewer for r in ratings}
             print(f"{t.name}: {t.design} v{t.version}, {len(stims)} stimuli ({rendered} "
-                  f"rendered), {len(p.ratings(t.name))} ratings from {len(viewers)} viewers")
+                  f"rendered), {len(ratings)} ratings from {len(viewers)} viewers")
     return 0
 
 

@@ -3,15 +3,17 @@ or a recorded original's tracked frames) and the mp4 export along a pose path. P
 ``fn(progress, cancel)`` functions for :class:`workbench.jobs.Job`."""
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 __all__ = ["resolve_yaw_path", "utterance_work", "export_work"]
 
 
 def resolve_yaw_path(spec: str, duration: float) -> str:
-    """``END`` in a yaw path -> the utterance's duration in seconds."""
-    return re.sub(r"\bEND\b", f"{duration:.3f}", spec or "", flags=re.IGNORECASE)
+    """``END`` in a yaw path -> the utterance's duration in seconds
+    (:func:`core.avatar.animation.resolve_end`)."""
+    from core.avatar.animation import resolve_end
+
+    return resolve_end(spec, duration)
 
 
 def utterance_work(directory: Path, request: dict, workdir: Path, model=None):
