@@ -27,6 +27,6 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
                    "METRICS"],
     "utterance": ["Utterance", "compute_utterance", "reweight_codebook"],
     "sources": ["SynthesisInputs", "synthesis_inputs", "codebook_model", "talker_frame_size",
-                "sentence_video", "SourceError"],
+                "sentence_video", "sentence_text", "SourceError"],
     "composite": ["Backdrop", "talker_backdrop", "feather_alpha", "pingpong_index"],
 })

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = ["SynthesisInputs", "synthesis_inputs", "codebook_model", "talker_frame_size",
-           "sentence_video", "SourceError"]
+           "sentence_video", "sentence_text", "SourceError"]
 
 
 class SourceError(ValueError):
@@ -157,3 +157,13 @@ def sentence_video(directory, sid: str) -> Path | None:
                 return None
             return path if path.is_file() else None
     return None
+
+
+def sentence_text(codebook, sid: str, manifest: dict | None = None) -> str:
+    """Sentence ``sid``'s text: from a sample's manifest (``project.json``, already read),
+    else the words of its alignment in the codebook."""
+    for src in (manifest or {}).get("sources", []):
+        for e in src.get("sentences", []) or []:
+            if e.get("id") == sid and e.get("text"):
+                return e["text"]
+    return " ".join(w.word for w in codebook.alignments[sid].words)

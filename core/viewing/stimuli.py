@@ -185,13 +185,11 @@ def create_test(directory, name: str, design: TestDesign, *, replace: bool = Fal
 def _sentence_text(directory: Path, codebook, sid: str) -> str:
     import json
 
+    from core.synthesis.sources import sentence_text
+
     man = directory / "project.json"
-    if man.exists():
-        for src in json.loads(man.read_text(encoding="utf-8")).get("sources", []):
-            for e in src.get("sentences", []):
-                if e.get("id") == sid and e.get("text"):
-                    return e["text"]
-    return " ".join(w.word for w in codebook.alignments[sid].words)
+    return sentence_text(codebook, sid,
+                         json.loads(man.read_text(encoding="utf-8")) if man.exists() else None)
 
 
 def render_stimuli(directory, name: str, *, crf: int = 20, feather: float = 3.0,

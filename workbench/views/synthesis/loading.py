@@ -34,10 +34,19 @@ def read_codebook(directory: Path):
     if not path.exists():
         raise NotReady(f"No synthesis codebook in {directory}: build it in the Codebook tab or "
                        f"run  workbench codebook {directory}")
+    global _LOADED
     try:
-        return Codebook.load(path)
+        st = path.stat()
+        key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+        if _LOADED is None or _LOADED[0] != key:  # the views opening a project share one load
+            _LOADED = (key, Codebook.load(path))
+        return _LOADED[1]
     except Exception as exc:  # a corrupt file is a message
         raise NotReady(f"Cannot read the codebook {path}: {error_text(exc)}") from exc
+
+
+#: the last codebook read: (path, mtime, size) and the Codebook (read-only to its users).
+_LOADED = None
 
 
 def read_manifest(directory: Path) -> dict:
@@ -82,20 +91,12 @@ def parameter_names(codebook) -> list[str]:
     return [f"p{i + 1}" for i in range(k)] + [f"q{i + 1}" for i in range(K - k)]
 
 
-def _sentence_entry(manifest: dict, sid: str) -> dict:
-    for src in manifest.get("sources", []):
-        for s in src.get("sentences", []) or []:
-            if s.get("id") == sid:
-                return s
-    return {}
-
-
 def sentence_text(manifest: dict, codebook, sid: str) -> str:
-    """Sentence ``sid``'s text: from project.json, else the words of its alignment."""
-    text = _sentence_entry(manifest, sid).get("text")
-    if not text:
-        text = " ".join(w.word for w in codebook.alignments[sid].words)
-    return text
+    """Sentence ``sid``'s text: from project.json, else the words of its alignment
+    (:func:`core.synthesis.sources.sentence_text`)."""
+    from core.synthesis.sources import sentence_text as text_of
+
+    return text_of(codebook, sid, manifest)
 
 
 def talker_frame_size(project, codebook):
