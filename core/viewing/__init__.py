@@ -20,7 +20,7 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "stimuli": ["StimulusError", "warp_times", "random_lips", "condition_trajectory", "create_test",
                 "render_stimuli", "stimulus_path", "file_sha256", "test_folder"],
     "session": ["ViewingSession", "Trial", "SessionError"],
-    "report": ["ConditionTable", "TestReport", "test_ratings", "import_ratings",
+    "report": ["ConditionTable", "TestReport", "import_ratings",
                "build_report", "write_ratings_csv", "write_html", "paper_text",
                "PAPER_TABLES"],
     "distribution": ["BoxStats", "box_stats", "distribution_svg"],

@@ -27,7 +27,7 @@ from pathlib import Path
 from core.viewing.ratings import Rating, RatingsError, read_ratings_csv
 from core.viewing.statistics import KruskalResult, WilcoxonResult, dunn_holm
 
-__all__ = ["ConditionTable", "TestReport", "test_ratings", "import_ratings", "build_report",
+__all__ = ["ConditionTable", "TestReport", "import_ratings", "build_report",
            "write_ratings_csv", "write_html", "paper_text", "PAPER_TABLES"]
 
 #: Theobald et al. (2004) Tables 2-5, for comparison: Table 2 rows (viewer, N, n, W, p <);
@@ -140,12 +140,8 @@ def _p_is(p) -> str:
     return f"p {s}" if s.startswith("<") else f"p = {s}"
 
 
-def test_ratings(project, name: str) -> list[Rating]:
-    """The test's stored ratings joined with their stimuli's condition and sentence."""
-    return _join(project.ratings(name), project.stimuli(name))
-
-
 def _join(rows, stimuli) -> list[Rating]:
+    """Stored ratings (``RatingRow``) joined with their stimuli's condition and sentence."""
     stim = {s.stimulus: s for s in stimuli}
     return [Rating(r.viewer, r.stimulus, stim[r.stimulus].condition, stim[r.stimulus].sentence,
                    r.rating) for r in rows]
