@@ -80,8 +80,11 @@ def _beside(view, point, distance, direction=(1.0, 0.0)) -> tuple[QtCore.QPoint,
 
 
 def _points(win):
+    """The frame's user points, else its grey ones (a placed template is ``detected``)."""
     s = win.session
     row = s.project.get_landmarks(s.media.id, s.frame)
+    if row is None:
+        row = s.project.get_landmarks(s.media.id, s.frame, "detected")
     return None if row is None else row.points
 
 
@@ -239,7 +242,8 @@ def test_place_first_shape_on_a_grid_frame(qtbot, open_window, tmp_path):
     pts = _points(win)
     hand = read_landmarks(ROOT / "tests" / "data" / "grid_bbaf3s_f0.pts")
     assert np.linalg.norm(pts - hand, axis=1).mean() < 9.0     # as in test_placement
-    assert "All 68 points placed" in view.hint.text()
+    assert s.project.get_landmarks(s.media, s.frame) is None   # grey: no training frame yet
+    assert "Template in grey" in view.hint.text()
     win.grab().save(str(tmp_path / "annotate_first_shape.png"))
     qtbot.keyClick(win, QtCore.Qt.Key.Key_Z, CTRL)             # one command: all 68 go
     assert _points(win) is None

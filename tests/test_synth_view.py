@@ -378,8 +378,8 @@ def test_missing_codebook_or_project_is_a_message(qtbot, make_view, proj, tmp_pa
     assert view.load(bare) is False
     assert "No synthesis codebook" in view.message.text() and view.message.isVisible()
     assert not view.synth_button.isEnabled() and view.synthesise() is False
-    shutil.copy(proj / CODEBOOK_FILE, bare / CODEBOOK_FILE)       # built meanwhile: Reload
-    qtbot.mouseClick(view.reload_button, LEFT)
+    shutil.copy(proj / CODEBOOK_FILE, bare / CODEBOOK_FILE)       # built meanwhile
+    assert view.load(bare)
     assert view.codebook is not None and view.synth_button.isEnabled()
     assert not view.message.isVisible()
     (bare / "model.npz").unlink()

@@ -13,6 +13,7 @@ from PySide6 import QtCore, QtGui, QtWidgets
 from workbench.frames import FrameLoader
 from workbench.session import Session
 from workbench.shortcuts import CheatSheet, ShortcutRegistry
+from workbench.start_panel import StartPanel
 
 ORG, APP = "talking-face-workbench", "workbench"
 
@@ -49,7 +50,13 @@ class MainWindow(QtWidgets.QMainWindow):
         self.shortcuts = ShortcutRegistry()
         self.settings = QtCore.QSettings(ORG, APP)
         self.tabs = QtWidgets.QTabWidget()
-        self.setCentralWidget(self.tabs)
+        self.start_panel = StartPanel()
+        central = QtWidgets.QWidget()
+        cl = QtWidgets.QVBoxLayout(central)
+        cl.setContentsMargins(0, 0, 0, 0)
+        cl.addWidget(self.start_panel)
+        cl.addWidget(self.tabs, 1)
+        self.setCentralWidget(central)
         from workbench.views.annotate import AnnotateView
 
         self.views: dict[str, QtWidgets.QWidget] = {
@@ -80,6 +87,14 @@ class MainWindow(QtWidgets.QMainWindow):
         self.session.status.connect(lambda m: self.statusBar().showMessage(m, 8000))
         self.session.frameChanged.connect(self._update_title)
         self.session.mediaChanged.connect(lambda _m: self._update_title())
+        self.session.projectChanged.connect(self._update_start)
+        self.session.dataChanged.connect(self._data_changed)
+        self.session.landmarksChanged.connect(self._landmarks_edited)
+        sp = self.start_panel
+        sp.newClicked.connect(lambda: self.new_project())
+        sp.openClicked.connect(self.open_dialog)
+        sp.importClicked.connect(self.import_recordings)
+        sp.recentChosen.connect(self.open_project)
         self.statusBar().showMessage("Open a project with File > Open, or the sample project")
         self._on_tab(0)
         if project is not None:
@@ -97,8 +112,10 @@ class MainWindow(QtWidgets.QMainWindow):
     def _menus(self) -> None:
         mb = self.menuBar()
         f = mb.addMenu("&File")
+        self._action(f, "&New project...", "Ctrl+N", lambda: self.new_project())
         self._action(f, "&Open project...", "Ctrl+O", self.open_dialog)
-        self.recent_menu = f.addMenu("Open &recent")
+        self.recent_menu = f.addMenu("Open &Recent")
+        f.addSeparator()
         self._action(f, "Import &recordings...", "Ctrl+I", self.import_recordings,
                      register="Import recordings with their transcripts")
         self._action(f, "Import &video...", "", self.import_video)
@@ -113,22 +130,32 @@ class MainWindow(QtWidgets.QMainWindow):
         undo = self.session.undo_stack.createUndoAction(self, "&Undo")
         undo.setShortcut(QtGui.QKeySequence.StandardKey.Undo)
         redo = self.session.undo_stack.createRedoAction(self, "&Redo")
-        redo.setShortcuts([QtGui.QKeySequence("Ctrl+Shift+Z"), QtGui.QKeySequence("Ctrl+Y")])
+        # Ctrl+Y first: the menu shows it, as F1 and the README say; Ctrl+Shift+Z also redoes
+        redo.setShortcuts([QtGui.QKeySequence("Ctrl+Y"), QtGui.QKeySequence("Ctrl+Shift+Z")])
         e.addAction(undo)
         e.addAction(redo)
         self.addAction(undo)
         self.addAction(redo)
+        self.undo_action, self.redo_action = undo, redo
         self.shortcuts.note("All", "Ctrl+Z", "Undo")
-        self.shortcuts.note("All", "Ctrl+Shift+Z", "Redo")
         self.shortcuts.note("All", "Ctrl+Y", "Redo")
+        self.shortcuts.note("All", "Ctrl+Shift+Z", "Redo (also)")
         v = mb.addMenu("&View")
+        self.view_actions: dict[str, QtGui.QAction] = {}
         for i, name in enumerate(self.views):
-            self._action(v, name, f"Ctrl+{i + 1}", lambda i=i: self.tabs.setCurrentIndex(i),
-                         register=f"Show the {name} view")
+            # triggered(bool) passes `checked`: take it, so it cannot override the index
+            self.view_actions[name] = self._action(
+                v, name, f"Ctrl+{i + 1}", lambda _checked=False, i=i: self.show_view(i),
+                register=f"Show the {name} view")
         h = mb.addMenu("&Help")
         self._action(h, "&Keyboard shortcuts...", "F1", self.show_cheat_sheet)
         self._action(h, "&About", "", self._about)
         self._refresh_recent()
+
+    def show_view(self, which: int | str) -> None:
+        """Bring view ``which`` (index or name) to the front."""
+        i = list(self.views).index(which) if isinstance(which, str) else int(which)
+        self.tabs.setCurrentIndex(i)
 
     def _action(self, menu, text, key, slot, register: str | None = None) -> QtGui.QAction:
         a = menu.addAction(text)
@@ -149,7 +176,36 @@ class MainWindow(QtWidgets.QMainWindow):
                                     "Shape and appearance models for visual speech synthesis "
                                     "(Theobald, Bangham, Matthews & Cawley 2004).")
 
+    def _update_start(self) -> None:
+        p = self.session.project
+        try:
+            n = len(p.media()) if p is not None else 0
+        except Exception:                    # a closed or damaged store: the views say so
+            n = 0
+        self.start_panel.set_state(p, n)
+
+    def _data_changed(self, kinds) -> None:
+        if "media" in kinds:
+            self._update_start()
+
+    def _landmarks_edited(self, media_id: int, _frame: int) -> None:
+        """The Track view's summary counts the corrected and accepted frames: refresh it
+        (now if it shows the edited media, else when it is shown)."""
+        track = self.views.get("Track")
+        m = self.session.media
+        if track is None or not hasattr(track, "_load_track") or m is None or m.id != media_id:
+            return
+        if self.tabs.currentWidget() is track:
+            track._load_track()
+        else:
+            self._track_stale = True
+
+    _track_stale = False
+
     def _on_tab(self, index: int) -> None:
+        if self._track_stale and self.tabs.widget(index) is self.views.get("Track"):
+            self._track_stale = False
+            self.views["Track"]._load_track()
         for i, w in enumerate(self.views.values()):  # shortcuts of hidden views stay quiet
             for a in w.actions():
                 a.setEnabled(i == index)
@@ -169,9 +225,20 @@ class MainWindow(QtWidgets.QMainWindow):
         if d:
             self.open_project(d)
 
-    def open_project(self, path) -> bool:
+    def open_project(self, path, ask: bool = True) -> bool:
+        """Open (or create) the project in folder ``path`` (or a ``core.store.Project``); a
+        folder that does not exist is created after asking (``ask=False``: without)."""
         from core.store import StoreError
 
+        if not hasattr(path, "media") and not Path(path).exists():
+            if ask:
+                answer = QtWidgets.QMessageBox.question(
+                    self, "No such folder", f"{path} does not exist. Create a new, empty "
+                    "project there?")
+                if answer != QtWidgets.QMessageBox.StandardButton.Yes:
+                    self._forget_recent(str(path))
+                    return False
+            return self.new_project(path)
         try:
             project = open_project_dir(path) if not hasattr(path, "media") else path
         except (StoreError, OSError, ValueError) as exc:
@@ -191,8 +258,46 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def _refresh_recent(self) -> None:
         self.recent_menu.clear()
-        for r in self._recent():
-            self.recent_menu.addAction(r).triggered.connect(lambda _=False, r=r: self.open_project(r))
+        recent = self._recent()
+        for r in recent:
+            self.recent_menu.addAction(r).triggered.connect(
+                lambda _checked=False, r=r: self.open_project(r))
+        if not recent:
+            self.recent_menu.addAction("(no recent projects)").setEnabled(False)
+        else:
+            self.recent_menu.addSeparator()
+            self.recent_menu.addAction("Clear the list", self._clear_recent)
+        self.start_panel.set_recent(recent)
+
+    def _forget_recent(self, folder: str) -> None:
+        self.settings.setValue("recent", [r for r in self._recent() if r != folder])
+        self._refresh_recent()
+
+    def _clear_recent(self) -> None:
+        self.settings.setValue("recent", [])
+        self._refresh_recent()
+
+    def new_project(self, path: str | Path | None = None) -> bool:
+        """File > New project...: a new project in a new (or empty) folder, opened."""
+        from core.store import Project, StoreError
+
+        if path is None:
+            start = str(Path(self._recent()[0]).parent) if self._recent() else str(Path.home())
+            path, _ = QtWidgets.QFileDialog.getSaveFileName(
+                self, "New project: name its folder", str(Path(start) / "new-project"), "",
+                options=QtWidgets.QFileDialog.Option.ShowDirsOnly)
+            if not path:
+                return False
+        try:
+            project = Project.create(path)
+        except StoreError as exc:
+            self._error(f"Cannot create a project there: {exc}")
+            return False
+        ok = self.open_project(project)
+        if ok:
+            self.statusBar().showMessage(f"Created the project {project.directory}: import "
+                                         "recordings to start (File > Import recordings...)", 10000)
+        return ok
 
     def import_recordings(self) -> QtWidgets.QDialog | None:
         """File > Import recordings...: the dialog (kept as ``recordings_dialog``)."""
@@ -209,6 +314,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def _recordings_imported(self, report) -> None:
         added = [r.name for r in report.results if r.added]
         self.session.open_project(self.session.project)
+        self._update_start()
         if added:
             self.session.set_media(self.session.project.get_media(added[0]))
         self.statusBar().showMessage(f"Imported {len(added)} recordings", 8000)
@@ -346,7 +452,7 @@ def _excepthook(exc_type, exc, tb) -> None:
 
 
 def run_gui(project: str | None, screenshot_dir: str | None = None, frame: int | None = None,
-            media: str | None = None) -> int:
+            media: str | None = None, create: bool = True) -> int:
     import os
 
     if screenshot_dir and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) \
@@ -358,8 +464,18 @@ def run_gui(project: str | None, screenshot_dir: str | None = None, frame: int |
     pg.setConfigOptions(antialias=True, imageAxisOrder="row-major")
     folder = Path(project) if project else None
     if folder is not None and not folder.exists():
-        print(f"workbench gui: error: {folder}: no such project folder", file=sys.stderr)
-        return 2
+        if not create:
+            print(f"workbench gui: error: {folder}: no such project folder (leave out "
+                  "--no-create to make a new project there)", file=sys.stderr)
+            return 2
+        from core.store import Project, StoreError
+
+        try:
+            Project.create(folder).close()
+        except StoreError as exc:
+            print(f"workbench gui: error: {exc}", file=sys.stderr)
+            return 2
+        print(f"workbench gui: {folder} did not exist: created a new, empty project there")
     win = MainWindow()
     if folder is not None and not win.open_project(folder):
         print(f"workbench gui: error: cannot open {folder}", file=sys.stderr)

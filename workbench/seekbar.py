@@ -4,7 +4,10 @@ from __future__ import annotations
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
-__all__ = ["SeekBar", "STRIP_HEIGHT"]
+__all__ = ["SeekBar", "STRIP_HEIGHT", "PROPOSAL_COLOUR"]
+
+#: the ticks of proposals waiting for review (the lower half of the bar)
+PROPOSAL_COLOUR = QtGui.QColor(0, 220, 230)
 
 #: height of the metric strip's bars, pixels: tall enough to tell 40% from 90% of a threshold
 STRIP_HEIGHT = 44
@@ -26,11 +29,13 @@ class SeekBar(QtWidgets.QWidget):
         self.current = 0
         self.marks = np.zeros(0, int)
         self.predicted = np.zeros(0, int)
+        self.proposals = np.zeros(0, int)
         self.metric_values = None
         self.metric_threshold = None
         self.setMinimumHeight(28)
         self.setSizePolicy(QtWidgets.QSizePolicy.Policy.Expanding, QtWidgets.QSizePolicy.Policy.Fixed)
-        self.setToolTip("Click or drag to seek; ticks mark annotated frames")
+        self.setToolTip("Click or drag to seek; yellow ticks mark annotated frames, cyan ones "
+                        "proposals waiting for review")
         self.setMouseTracking(True)     # the frame under the mouse, in a tooltip
 
     def set_frames(self, n_frames: int) -> None:
@@ -41,10 +46,14 @@ class SeekBar(QtWidgets.QWidget):
         self.current = int(index)
         self.update()
 
-    def set_marks(self, frames, predicted=None) -> None:
+    def set_marks(self, frames, predicted=None, proposals=None) -> None:
+        """Ticks: ``frames`` annotated (yellow, full height), ``predicted`` (blue) and
+        ``proposals`` waiting for review (cyan, the lower half); None keeps those shown."""
         self.marks = np.asarray(frames, int)
         if predicted is not None:
             self.predicted = np.asarray(predicted, int)
+        if proposals is not None:
+            self.proposals = np.asarray(proposals, int)
         self.update()
 
     def set_metric(self, values, threshold: float | None = None, name: str = "") -> None:
@@ -108,6 +117,10 @@ class SeekBar(QtWidgets.QWidget):
         p.setPen(QtGui.QPen(QtGui.QColor(255, 200, 0), 2))
         for x in self._x(self.marks):
             p.drawLine(QtCore.QPointF(x, top + 8), QtCore.QPointF(x, h - 4))
+        p.setPen(QtGui.QPen(PROPOSAL_COLOUR, 2))
+        mid = top + 6 + (h - top - 12) / 2
+        for x in self._x(self.proposals):
+            p.drawLine(QtCore.QPointF(x, mid), QtCore.QPointF(x, h - 2))
         p.end()
 
     def mousePressEvent(self, ev) -> None:
@@ -122,7 +135,8 @@ class SeekBar(QtWidgets.QWidget):
 
     def frame_tip(self, frame: int) -> str:
         """What the bar says of 0-based ``frame``: numbered from 1, as the frame counter."""
-        what = " (annotated)" if frame in self.marks else ""
+        what = " (annotated)" if frame in self.marks else (
+            " (proposal to review)" if frame in self.proposals else "")
         if self.metric_values is not None and 0 <= frame < len(self.metric_values) \
                 and np.isfinite(self.metric_values[frame]):
             what += f", strip {self.metric_values[frame]:.3g}"

@@ -11,7 +11,10 @@ from typing import Optional
 import numpy as np
 from PySide6 import QtCore, QtGui
 
-__all__ = ["Session"]
+__all__ = ["Session", "POLL_MS"]
+
+#: how often the open project is polled for changes (its own jobs', other processes')
+POLL_MS = 1000
 
 
 class Session(QtCore.QObject):
@@ -24,6 +27,10 @@ class Session(QtCore.QObject):
     frameChanged(int) : the current frame index of the current media.
     modelChanged(object) : the current ``core.model.FaceModel`` (or None).
     landmarksChanged(int, int) : landmarks of (media id, frame) were edited.
+    dataChanged(frozenset) : the open project's content changed, by this window or another
+        process (the command line): the kinds of :data:`core.store.changes.KINDS` that did
+        (``model``, ``tracks``, ``codebook``, ``faces``, ``viewing_tests``, ``media``,
+        ``landmarks``). Polled every :data:`POLL_MS` ms; :meth:`poll_changes` looks at once.
     status(str) : a message for the status bar.
     """
 
@@ -32,6 +39,7 @@ class Session(QtCore.QObject):
     frameChanged = QtCore.Signal(int)
     modelChanged = QtCore.Signal(object)
     landmarksChanged = QtCore.Signal(int, int)
+    dataChanged = QtCore.Signal(object)
     status = QtCore.Signal(str)
 
     def __init__(self, parent: Optional[QtCore.QObject] = None):
@@ -42,6 +50,10 @@ class Session(QtCore.QObject):
         self.model = None
         self.model_row = None
         self.undo_stack = QtGui.QUndoStack(self)
+        self._watcher = None
+        self._timer = QtCore.QTimer(self)
+        self._timer.setInterval(POLL_MS)
+        self._timer.timeout.connect(self.poll_changes)
 
     # --- project ------------------------------------------------------------------------
     def open_project(self, project) -> None:
@@ -50,6 +62,7 @@ class Session(QtCore.QObject):
             self.project.close()
         self.project = project
         self.undo_stack.clear()
+        self._watch(project)
         self.projectChanged.emit()
         media = project.media() if project is not None else []
         self.set_media(media[0] if media else None)
@@ -64,9 +77,49 @@ class Session(QtCore.QObject):
             self.project.close()
         self.project = None
         self.undo_stack.clear()
+        self._watch(None)
         self.projectChanged.emit()
         self.set_media(None)
         self.set_model(None)
+
+    # --- changes ------------------------------------------------------------------------
+    def _watch(self, project) -> None:
+        from core.store.changes import ChangeWatcher
+
+        self._timer.stop()
+        self._watcher = None
+        if project is not None and hasattr(project, "_q"):
+            self._watcher = ChangeWatcher(project)
+            self._timer.start()
+
+    def poll_changes(self) -> frozenset:
+        """Look for changes now; emit :attr:`dataChanged` with the kinds that changed (and
+        make a newer stored model current). Returns them."""
+        w = self._watcher
+        if w is None or self.project is None or w.project is not self.project:
+            return frozenset()
+        try:
+            kinds = w.poll()
+        except Exception as exc:                # a locked or vanished store: say so, go on
+            self.status.emit(f"Cannot check the project for changes: {exc}")
+            return frozenset()
+        if not kinds:
+            return kinds
+        if "model" in kinds:
+            self._newer_model()
+        self.dataChanged.emit(kinds)
+        return kinds
+
+    def _newer_model(self) -> None:
+        """A model stored since (by a job or the command line) becomes the current one."""
+        models = self.project.models()
+        latest = models[-1] if models else None
+        current = getattr(self.model_row, "id", None)
+        if latest is not None and (current is None or latest.id > current):
+            try:
+                self.set_model(self.project.load_model(latest), latest)
+            except Exception as exc:
+                self.status.emit(f"Cannot load the new model {latest.name}: {exc}")
 
     # --- media and frame ----------------------------------------------------------------
     def set_media(self, media) -> None:

@@ -15,7 +15,14 @@ import numpy as np
 
 from core.media.progress import CancelFn, ProgressFn, Reporter
 
-__all__ = ["spanning_frames", "propose_frames", "ProposalReport", "accept_proposal"]
+__all__ = ["spanning_frames", "propose_frames", "ProposalReport", "accept_proposal",
+           "training_media"]
+
+
+def training_media(media: Sequence) -> list:
+    """The media that may get proposals: all but the held-out ones (attribute ``split`` is
+    ``test``: they never train the model, so they never get proposals)."""
+    return [m for m in media if (getattr(m, "attributes", None) or {}).get("split") != "test"]
 
 
 def spanning_frames(media: Sequence, n: int) -> list[tuple[object, int]]:

@@ -10,7 +10,10 @@ def add_gui(sub) -> None:
     """``workbench gui``."""
     g = sub.add_parser("gui", help="open the workbench window")
     g.add_argument("project", nargs="?",
-                   help="a project folder (or a sample folder, imported on first open)")
+                   help="a project folder (or a sample folder, imported on first open); a "
+                   "folder that does not exist becomes a new, empty project (it says so)")
+    g.add_argument("--no-create", action="store_true",
+                   help="refuse a project folder that does not exist instead of creating it")
     g.add_argument("--media", metavar="NAME", help="start on this media (default the first)")
     g.add_argument("--frame", type=int, help="start at this frame (0-based)")
     g.add_argument("--screenshot", metavar="DIR",
@@ -22,7 +25,7 @@ def cmd_gui(args) -> int:
     from workbench.app import run_gui
 
     return run_gui(args.project, screenshot_dir=args.screenshot, frame=args.frame,
-                   media=args.media)
+                   media=args.media, create=not args.no_create)
 
 
 def add_audio(sub) -> None:

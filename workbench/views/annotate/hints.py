@@ -58,8 +58,12 @@ def click_action(scheme, editable, hovered: int, predicted: bool = False,
 def frame_state(scheme, state, predicted, n_selected: int, kind: str = "predicted") -> str:
     """The shown frame's landmarks in a sentence (``state`` and ``predicted`` are
     :class:`~workbench.commands.LandmarkState` or None; ``kind`` of ``predicted``:
-    ``predicted`` (the tracker's fit) or ``detected`` (a proposal))."""
+    ``predicted`` (the tracker's fit), ``detected`` (a proposal) or ``template`` (a placed
+    template, untouched))."""
     if state is None:
+        if predicted is not None and kind == "template":
+            return ("Template in grey, not yet a training frame: drag points onto the face to "
+                    "correct it, F fits the model, A accepts it as it is.")
         if predicted is not None and kind == "detected":
             return ("Proposal (dlib) in grey: A accepts it as it is, dragging a point corrects "
                     "it.")

@@ -15,7 +15,8 @@ from core.shape import PROPOSAL_LICENCE, proposals_available
 from workbench.commands import LandmarkState
 from workbench.jobs import Job
 
-__all__ = ["ProposalTool", "SPREAD_FRAMES", "propose_here", "propose_spread", "accept_shown"]
+__all__ = ["ProposalTool", "SPREAD_FRAMES", "propose_here", "propose_spread", "accept_shown",
+           "spread_frames"]
 
 #: how many frames Shift+D proposes on
 SPREAD_FRAMES = 20
@@ -53,7 +54,8 @@ class ProposalTool(QtCore.QObject):
             self.failed.emit(self.reason)
             return None
         if project is None or not frames:
-            self.failed.emit("No frames to propose on: import a recording first")
+            self.failed.emit("No project open: open one first" if project is None else
+                             "No frames to propose on: import a recording first")
             return None
         if self.busy():
             self.message.emit("Proposals are still running")
@@ -96,17 +98,57 @@ def propose_here(view):
     return view.proposals.propose(view.session.project, frames)
 
 
-def propose_spread(view, n: int = SPREAD_FRAMES):
-    """Propose on ``n`` frames spread over the recordings of the shown media's talker."""
-    from core.shape import media_source
+def spread_frames(project, media, n: int) -> tuple[list, int]:
+    """``n`` frames spread over ``media`` that have neither a proposal nor a user set yet
+    (a second Shift+D goes on to new frames), and how many spread frames were skipped for
+    having one."""
     from core.store import spanning_frames
 
+    done = {m.id: set(project.annotated_frames(m.id).tolist())
+            | set(project.annotated_frames(m.id, kind="detected").tolist()) for m in media}
+    total = sum(int(m.n_frames) for m in media)
+    k, picks, skipped = n, [], 0
+    while True:
+        cand = spanning_frames(media, k)
+        picks = [(m, f) for m, f in cand if f not in done[m.id]]
+        skipped = len(cand) - len(picks)
+        if len(picks) >= n or k >= total:
+            break
+        k = min(2 * k, total)
+    if len(picks) > n:                      # keep them spread: every len/n-th
+        idx = np.round(np.linspace(0, len(picks) - 1, n)).astype(int)
+        picks = [picks[i] for i in idx]
+    return picks, skipped
+
+
+def propose_spread(view, n: int | None = None):
+    """Propose on ``n`` (default: the view's count) new frames spread over the training
+    recordings of the shown media's talker (held-out recordings never get proposals)."""
+    from core.shape import media_source
+    from core.store.proposals import training_media
+
+    n = int(view.spread_count() if n is None else n)
     m, p = view.session.media, view.session.project
     if m is None or p is None:
         return view.proposals.propose(p, [])
     talker = media_source(m)
-    media = [x for x in p.media() if media_source(x) == talker]
-    return view.proposals.propose(p, spanning_frames(media, n))
+    mine = [x for x in p.media() if media_source(x) == talker]
+    media = training_media(mine)
+    if not media:
+        view.proposals.failed.emit(f"All {len(mine)} recordings of talker {talker} are held "
+                                   "out for evaluation: they never get proposals")
+        return None
+    frames, _skipped = spread_frames(p, media, n)
+    if not frames:
+        view.proposals.failed.emit(
+            f"Every frame of the {len(media)} training recordings of talker {talker} already "
+            "has a proposal or an annotation: nothing left to propose on")
+        return None
+    held = len(mine) - len(media)
+    view.proposals.message.emit(
+        f"Proposing on {len(frames)} new frames of {len(media)} recordings of {talker}"
+        + (f" ({held} held-out recordings left out)" if held else ""))
+    return view.proposals.propose(p, frames)
 
 
 def accept_shown(view, nothing: str = "Nothing to accept on this frame: propose (D) first"
@@ -121,7 +163,8 @@ def accept_shown(view, nothing: str = "Nothing to accept on this frame: propose 
         view.session.status.emit(nothing)
         return
     new = view._editable_state()
-    if view.predicted_kind == "detected":
+    if view.predicted_kind in ("detected", "template"):
         new = LandmarkState(new.points, new.flags, "accepted", new.scheme)
-    view.commit(new, "Accept proposal" if view.predicted_kind == "detected" else "Accept fit")
+    view.commit(new, {"detected": "Accept proposal", "template": "Accept template"}.get(
+        view.predicted_kind, "Accept fit"))
     view.session.status.emit(f"Frame {view.session.frame + 1} accepted as a training frame")

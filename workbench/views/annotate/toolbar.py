@@ -40,13 +40,32 @@ def build(view) -> QtWidgets.QHBoxLayout:
     view.propose_button.setToolTip(view.proposals.tooltip)
     view.propose_button.setPopupMode(QtWidgets.QToolButton.ToolButtonPopupMode.InstantPopup)
     menu = QtWidgets.QMenu(view.propose_button)
-    menu.addAction("On this frame (D)", view.propose_here)
-    menu.addAction(f"On {SPREAD_FRAMES} frames spread over the talker's recordings "
-                   "(Shift+D)", view.propose_spread)
-    menu.addAction("Accept the proposal as it is (A)", view.accept_shown)
+    menu.addAction("On this frame (D)", lambda: view.propose_here())
+    view.spread_action = menu.addAction("", lambda: view.propose_spread())
+    menu.addSeparator()
+    menu.addAction("Next proposal (])", lambda: view.step_proposal(+1))
+    menu.addAction("Previous proposal ([)", lambda: view.step_proposal(-1))
+    menu.addAction("Accept the proposal as it is (A)", lambda: view.accept_shown())
+    view.accept_all_action = menu.addAction("Accept all proposals (Shift+A)",
+                                            lambda: view.accept_all())
+    view.propose_menu = menu
     view.propose_button.setMenu(menu)
     view.propose_button.setEnabled(view.proposals.available)
     bar.insertWidget(bar.count() - 1, view.propose_button)
+    view.spread_spin = QtWidgets.QSpinBox()
+    view.spread_spin.setRange(1, 5000)
+    view.spread_spin.setValue(SPREAD_FRAMES)
+    view.spread_spin.setSuffix(" frames")
+    view.spread_spin.setToolTip("How many frames Shift+D proposes on, spread over the talker's "
+                                "training recordings (new frames each time)")
+    view.spread_spin.setEnabled(view.proposals.available)
+
+    def _spread_text(n: int) -> None:
+        view.spread_action.setText(f"On {n} new frames spread over the talker's training "
+                                   "recordings (Shift+D)")
+    view.spread_spin.valueChanged.connect(_spread_text)
+    _spread_text(SPREAD_FRAMES)
+    bar.insertWidget(bar.count() - 1, view.spread_spin)
     view.files_button = QtWidgets.QToolButton()
     view.files_button.setText("Files")
     view.files_button.setToolTip("Import or export .pts / LJSON landmark files")

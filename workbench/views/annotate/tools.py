@@ -57,10 +57,12 @@ def propagate(view) -> None:
 def fit_model(view) -> None:
     """Fit the current model from the current points; user-fixed points stay put."""
     model = view.session.model
-    if model is None or view.state is None or view.image is None:
+    grey = view.state is None and view.predicted is not None \
+        and getattr(view, "predicted_kind", "") in ("template", "detected")
+    if model is None or (view.state is None and not grey) or view.image is None:
         view.session.status.emit("Fitting needs a model (Model view) and placed points")
         return
-    st = view.state.copy()
+    st = (view.predicted if grey else view.state).copy()
     pts = st.points
     if not np.isfinite(pts).all() or model.n_points != len(pts):
         view.session.status.emit("Fitting needs every point placed with the model's scheme")
@@ -79,4 +81,14 @@ def fit_model(view) -> None:
         pose, sp = model.shape.project(pts)
         new = model.landmarks(pose, model.shape.pca.clamp(sp, 3.0))
     new = np.where(fixed[:, None], pts, new)
+    if grey:        # a fit of a grey shape stays grey: still not checked by the user
+        from workbench.views.annotate.review import GreyShapeCommand
+
+        m = view.session.media
+        source = view.session.project.get_landmarks(m.id, view.session.frame, "detected").source
+        view.session.undo_stack.push(GreyShapeCommand(
+            view.session, m.id, view.session.frame,
+            LandmarkState(new, st.flags, "detected", st.scheme),
+            source if source.endswith("+fit") else source + "+fit", "Fit model"))
+        return
     view.commit(LandmarkState(new, st.flags, st.provenance, st.scheme), "Fit model")

@@ -19,7 +19,7 @@ from core.shape import get_scheme
 from workbench.commands import LandmarkState, SetLandmarksCommand, state_of
 from workbench.items import FIXED, OCCLUDED, LandmarkOverlay, point_colours
 from workbench.seekbar import SeekBar
-from workbench.views.annotate import files, hints, proposals, toolbar, tools
+from workbench.views.annotate import files, hints, proposals, review, toolbar, tools
 from workbench.views.annotate.first_shape import FirstShapeTool
 from workbench.views.annotate.legend import SchemeLegend
 from workbench.views.annotate.proposals import SPREAD_FRAMES, ProposalTool
@@ -53,6 +53,7 @@ class AnnotateView(QtWidgets.QWidget):
         session.frameChanged.connect(self._on_frame)
         session.landmarksChanged.connect(self._on_landmarks)
         session.projectChanged.connect(self._on_project)
+        session.dataChanged.connect(self._data_changed)
         loader.frameReady.connect(self._on_frame_ready)
         loader.failed.connect(self._on_load_failed)
         self.first_shape.placed.connect(self._on_first_shape)
@@ -113,10 +114,18 @@ class AnnotateView(QtWidgets.QWidget):
         sc.add(self, v, "Esc", "Clear the selection (or stop waiting for a face box)",
                self.clear_selection)
         sc.add(self, v, "D", "Propose landmarks on this frame (dlib)", self.propose_here)
-        sc.add(self, v, "Shift+D", f"Propose landmarks on {SPREAD_FRAMES} frames spread over "
-               "the talker's recordings (dlib)", self.propose_spread)
+        # slots through lambdas: triggered(bool) would pass `checked` as the frame count
+        sc.add(self, v, "Shift+D", f"Propose landmarks on N new frames (the toolbar's count, "
+               f"{SPREAD_FRAMES} at first) spread over the talker's training recordings (dlib)",
+               lambda: self.propose_spread())
         sc.add(self, v, "A", "Accept the grey proposal or fit of this frame as it is",
-               self.accept_shown)
+               lambda: self.accept_shown())
+        sc.add(self, v, "Shift+A", "Accept all of dlib's proposals in the project as they are "
+               "(one undoable command)", lambda: self.accept_all())
+        sc.add(self, v, "]", "Next proposal or template waiting for review",
+               lambda: self.step_proposal(+1))
+        sc.add(self, v, "[", "Previous proposal or template waiting for review",
+               lambda: self.step_proposal(-1))
         sc.add(self, v, "I", "Place a first shape in the face the detector finds (then fit the "
                "model, if any)", self.place_first_shape)
         sc.add(self, v, "Shift+I", "Place a first shape in a box you drag around the face",
@@ -144,11 +153,35 @@ class AnnotateView(QtWidgets.QWidget):
 
     # --- session -> view ----------------------------------------------------------------
     def _on_project(self) -> None:
-        self.media_box.clear()
         p = self.session.project
         self.loader.set_project(None if p is None else p.directory)
+        self._fill_media()
+
+    def _fill_media(self) -> None:
+        self.media_box.clear()
+        p = self.session.project
         for m in ([] if p is None else p.media()):
-            self.media_box.addItem(f"{m.name} ({m.n_frames} frames)", m.id)
+            held = " held out" if (m.attributes or {}).get("split") == "test" else ""
+            self.media_box.addItem(f"{m.name} ({m.n_frames} frames{held})", m.id)
+        m = self.session.media
+        if m is not None and self.media_box.findData(m.id) >= 0:
+            self.media_box.setCurrentIndex(self.media_box.findData(m.id))
+
+    def _data_changed(self, kinds) -> None:
+        """Media imported, renamed or removed, or landmarks added (``workbench propose``,
+        ``workbench import``) by another process: the media list, marks and frame follow."""
+        p, m = self.session.project, self.session.media
+        if p is None:
+            return
+        if "media" in kinds:
+            self._fill_media()
+            if m is not None and self.media_box.findData(m.id) < 0:   # removed meanwhile
+                media = p.media()
+                self.session.set_media(media[0] if media else None)
+                return
+        if "landmarks" in kinds and m is not None and self._drag is None:
+            self._refresh_marks()
+            self._load_landmarks()
 
     def _pick_media(self, row: int) -> None:
         mid = self.media_box.itemData(row)
@@ -174,7 +207,10 @@ class AnnotateView(QtWidgets.QWidget):
         if m is None:
             return
         p = self.session.project
-        self.seekbar.set_marks(p.annotated_frames(m.id), p.annotated_frames(m.id, kind="predicted"))
+        user = p.annotated_frames(m.id)
+        grey = p.annotated_frames(m.id, kind="detected")
+        self.seekbar.set_marks(user, p.annotated_frames(m.id, kind="predicted"),
+                               proposals=np.setdiff1d(grey, user))
 
     def _on_frame(self, index: int) -> None:
         m = self.session.media
@@ -224,7 +260,8 @@ class AnnotateView(QtWidgets.QWidget):
         if row is None:  # a proposal first (the user asked for it), else the tracker's fit
             pred = p.get_landmarks(m.id, self.session.frame, kind="detected")
             if pred is not None:
-                self.predicted_kind = "detected"
+                self.predicted_kind = ("template" if pred.source.startswith(
+                    review.TEMPLATE_SOURCE) else "detected")
             else:
                 pred = p.get_landmarks(m.id, self.session.frame, kind="predicted")
         self.predicted = state_of(pred)
@@ -293,9 +330,48 @@ class AnnotateView(QtWidgets.QWidget):
         """Propose landmarks on the shown frame in the background (D)."""
         return proposals.propose_here(self)
 
-    def propose_spread(self, n: int = SPREAD_FRAMES):
-        """Propose on ``n`` frames spread over the shown talker's recordings (Shift+D)."""
+    def propose_spread(self, n: int | None = None):
+        """Propose on ``n`` (default: the toolbar's count) new frames spread over the shown
+        talker's training recordings (Shift+D)."""
         return proposals.propose_spread(self, n)
+
+    def spread_count(self) -> int:
+        """How many frames Shift+D proposes on (the toolbar's spin box)."""
+        return int(self.spread_spin.value())
+
+    def step_proposal(self, direction: int) -> bool:
+        """Go to the next (``direction`` > 0) or previous grey proposal or template waiting
+        for review, over the project's recordings (] and [); False (said) at the end."""
+        s = self.session
+        if s.project is None or s.media is None:
+            return False
+        media = s.project.media()
+        items = review.pending(s.project)
+        nxt = review.step(items, [x.id for x in media], s.media.id, s.frame, direction)
+        if nxt is None:
+            s.status.emit(f"No {'later' if direction > 0 else 'earlier'} proposal: "
+                          f"{len(items)} waiting for review in the project")
+            return False
+        if nxt.media_id != s.media.id:
+            s.set_media(next(x for x in media if x.id == nxt.media_id))
+        s.set_frame(nxt.frame)
+        s.status.emit(f"Proposal on {s.media.name} frame {nxt.frame + 1}; "
+                      f"{len(items)} waiting for review")
+        return True
+
+    def accept_all(self) -> int:
+        """Accept every waiting dlib proposal of the project as it is: one undoable command
+        (Shift+A); templates stay for the user to correct. The number accepted."""
+        s = self.session
+        items = review.pending(s.project, templates=False)
+        if not items:
+            s.status.emit("No proposals waiting: Shift+D proposes on new frames")
+            return 0
+        s.undo_stack.push(review.AcceptAllCommand(s, items))
+        n_media = len({it.media_id for it in items})
+        s.status.emit(f"Accepted {len(items)} proposals on {n_media} recording"
+                      f"{'s' * (n_media != 1)} as training frames (Ctrl+Z undoes)")
+        return len(items)
 
     def accept_shown(self) -> None:
         """Make this frame's grey proposal or fit the user's, as it is (A)."""
@@ -447,12 +523,19 @@ class AnnotateView(QtWidgets.QWidget):
         self._update_hint()
 
     def _on_first_shape(self, points: np.ndarray, how: str) -> None:
-        n = self.scheme.n_points
+        """The template, grey (kind ``detected``, source ``template``) until the user
+        touches it: an uncorrected template never trains the model."""
+        n, m = self.scheme.n_points, self.session.media
+        if m is None:
+            return
         had = 0 if self.state is None else int(np.isfinite(self.state.points).all(axis=1).sum())
         self.selected[:] = False
-        self.commit(LandmarkState(points, np.zeros(n, np.uint8), "manual", self.scheme.name),
-                    "Place first shape")
-        said = f"Placed the {self.scheme.name} template {how}"
+        self.session.undo_stack.push(review.GreyShapeCommand(
+            self.session, m.id, self.session.frame,
+            LandmarkState(points, np.zeros(n, np.uint8), "detected", self.scheme.name),
+            f"{review.TEMPLATE_SOURCE}:{'box' if 'box you dragged' in how else 'haar'}",
+            "Place first shape", clear_user=self.state is not None))
+        said = f"Placed the {self.scheme.name} template {how}, in grey until you correct it"
         if had:
             said += f", replacing {had} points (Ctrl+Z restores them)"
         model = self.session.model

@@ -81,6 +81,7 @@ class AvatarView(QtWidgets.QWidget):
             lambda on: self.play_button.setText("Pause" if on else "Play"))
         session.projectChanged.connect(self._project_changed)
         session.modelChanged.connect(self._model_changed)
+        session.dataChanged.connect(self._data_changed)
 
     # --- layout -------------------------------------------------------------------------
     def _build(self) -> None:
@@ -155,8 +156,28 @@ class AvatarView(QtWidgets.QWidget):
             self.say(NO_PROJECT)
             self._set_enabled()
             return
+        self._load_inputs()
+
+    def _data_changed(self, kinds) -> None:
+        """A codebook built (or a model trained) since: load them again, so Speak enables
+        without a restart; the shown utterance stays."""
+        if self.directory is None or not ({"codebook", "model"} & set(kinds)):
+            return
+        if self._loading:
+            self._reload_pending = True
+            return
+        if self.jobs.busy():                 # speaking or exporting: look again soon
+            QtCore.QTimer.singleShot(500, lambda: self._data_changed(kinds))
+            return
+        self._load_inputs()
+
+    _reload_pending = False
+
+    def _load_inputs(self) -> None:
+        """The codebook and its model, read in the background (:meth:`_loaded`)."""
         directory = self.directory
         self._loading = True
+        self._reload_pending = False
 
         def load(progress, cancel):
             from core.synthesis import synthesis_inputs
@@ -180,6 +201,8 @@ class AvatarView(QtWidgets.QWidget):
 
     def _loaded(self, result) -> None:
         self._loading = False
+        if self._reload_pending:           # changed again while loading: once more
+            QtCore.QTimer.singleShot(0, self._load_inputs)
         model, sentences, why = result
         self._can_speak = model is not None
         note = ""

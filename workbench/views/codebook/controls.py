@@ -1,4 +1,4 @@
-"""The control bar of the Codebook view: Build, Cancel, the build's progress, Reload, the
+"""The control bar of the Codebook view: Build, Cancel, the build's progress, the
 parameter drawn everywhere, and the status line.
 
 :class:`ControlBar` owns its widgets and emits signals; the codebook, the running build
@@ -13,15 +13,15 @@ __all__ = ["ControlBar"]
 
 
 class ControlBar(QtWidgets.QWidget):
-    """Build / Cancel / progress / Reload, the parameter combo and the status line.
+    """Build / Cancel / progress, the parameter combo and the status line (no Reload: the view
+    follows the project's changes).
 
-    Signals: ``buildClicked()``, ``cancelClicked()``, ``reloadClicked()``,
+    Signals: ``buildClicked()``, ``cancelClicked()``,
     ``parameterPicked(int)`` (the combo's index; not emitted by :meth:`set_parameters`).
     """
 
     buildClicked = QtCore.Signal()
     cancelClicked = QtCore.Signal()
-    reloadClicked = QtCore.Signal()
     parameterPicked = QtCore.Signal(int)
 
     def __init__(self, parent=None):
@@ -34,9 +34,6 @@ class ControlBar(QtWidgets.QWidget):
         self.cancel_button = QtWidgets.QPushButton("Cancel")
         self.cancel_button.setEnabled(False)
         self.cancel_button.clicked.connect(self.cancelClicked)
-        self.reload_button = QtWidgets.QPushButton("Reload")
-        self.reload_button.setToolTip("Read PROJECT/codebook.npz again")
-        self.reload_button.clicked.connect(self.reloadClicked)
         self.progress_bar = QtWidgets.QProgressBar(minimum=0, maximum=100, value=0)
         self.progress_bar.setMaximumWidth(180)
         self.param_combo = QtWidgets.QComboBox()
@@ -45,7 +42,7 @@ class ControlBar(QtWidgets.QWidget):
         self.status_label = QtWidgets.QLabel("")
         self.status_label.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored,
                                         QtWidgets.QSizePolicy.Policy.Preferred)
-        for w in (self.build_button, self.cancel_button, self.progress_bar, self.reload_button,
+        for w in (self.build_button, self.cancel_button, self.progress_bar,
                   QtWidgets.QLabel("Parameter"), self.param_combo):
             bar.addWidget(w)
         bar.addWidget(self.status_label, 1)

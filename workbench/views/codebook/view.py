@@ -47,7 +47,15 @@ ORDERS = ("arpabet", "viseme")
 
 def no_codebook_text(directory) -> str:
     return (f"No codebook yet in {directory}.\nPress Build to make one (in the background), "
-            f"or run  workbench codebook {directory}  and press Reload.")
+            f"or run  workbench codebook {directory}: the view shows it when it is built.")
+
+
+def _stamp(path: Path) -> tuple | None:
+    try:
+        st = Path(path).stat()
+    except OSError:
+        return None
+    return (st.st_mtime_ns, st.st_size, st.st_ino)
 
 
 class CodebookView(QtWidgets.QWidget):
@@ -104,6 +112,7 @@ class CodebookView(QtWidgets.QWidget):
         if app is not None:
             app.aboutToQuit.connect(self.shutdown)
         session.projectChanged.connect(self.load)
+        session.dataChanged.connect(self._data_changed)
         session.mediaChanged.connect(self._media_changed)
         session.frameChanged.connect(self._frame_changed)
         self.load()
@@ -120,7 +129,7 @@ class CodebookView(QtWidgets.QWidget):
         # the control bar's widgets, under the view's names
         c = self.controls
         self.build_button, self.cancel_button = c.build_button, c.cancel_button
-        self.reload_button, self.progress_bar = c.reload_button, c.progress_bar
+        self.progress_bar = c.progress_bar
         self.param_combo, self.status_label = c.param_combo, c.status_label
 
         lay = QtWidgets.QVBoxLayout(self)
@@ -147,7 +156,6 @@ class CodebookView(QtWidgets.QWidget):
 
         c.buildClicked.connect(lambda: self.start_build())
         c.cancelClicked.connect(self.cancel_build)
-        c.reloadClicked.connect(lambda: self.load())
         c.parameterPicked.connect(self._param_picked)
         self.builder.progress.connect(self.controls.set_progress)
         self.builder.progress.connect(self.buildProgress)
@@ -179,7 +187,6 @@ class CodebookView(QtWidgets.QWidget):
 
         path = Path(path) if path is not None else self.codebook_path()
         self.build_button.setEnabled(not self.is_building() and self.session.project is not None)
-        self.reload_button.setEnabled(path is not None)
         if path is None:
             self.set_codebook(None, NO_PROJECT_TEXT)
             return False
@@ -187,8 +194,10 @@ class CodebookView(QtWidgets.QWidget):
             self.set_codebook(None, no_codebook_text(path.parent))
             return False
         try:
+            stamp = _stamp(path)
             cb = Codebook.load(path)
             self.set_codebook(cb, path=path)
+            self._shown_stamp = stamp
         except Exception as exc:  # a corrupt file is a message, never a traceback
             text = (f"Cannot read the codebook {path}:\n{error_text(exc)}\n\n"
                     "Press Build to make a new one.")
@@ -199,9 +208,20 @@ class CodebookView(QtWidgets.QWidget):
                   f"{len(cb.observations)} observations, {len(cb.phonemes)} phonemes")
         return True
 
+    _shown_stamp = None
+
+    def _data_changed(self, kinds) -> None:
+        """A codebook built elsewhere (``workbench codebook``, another window) is shown; the
+        one this view just built and shows is not read again."""
+        path = self.codebook_path()
+        if "codebook" in kinds and path is not None and not self.is_building() \
+                and _stamp(path) != self._shown_stamp:
+            self.load()
+
     def set_codebook(self, codebook, message: str = "", path=None) -> None:
         """Show ``codebook`` (a core.synthesis.Codebook), or ``message`` when it is None."""
         self.codebook, self.path = codebook, (Path(path) if path is not None else None)
+        self._shown_stamp = _stamp(self.path) if self.path is not None else None
         self.pair, self.phoneme, self.observation, self.sentence = None, None, None, None
         self.phone_index = -1
         self.message.setText(message)
@@ -467,6 +487,7 @@ class CodebookView(QtWidgets.QWidget):
                 self.set_codebook(None, f"Built {path}, but cannot show it: {error_text(exc)}")
         self._say(report)
         self.buildFinished.emit(codebook)
+        self.session.poll_changes()         # the other views take the new codebook now
 
     def _on_failed(self, message: str) -> None:
         self.controls.set_progress(0.0)

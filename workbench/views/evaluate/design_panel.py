@@ -217,12 +217,11 @@ class DesignForm(QtWidgets.QWidget):
 class DesignPanel(QtWidgets.QWidget):
     """The test list, the form, and the render row (Render stimuli, progress bar, Cancel).
 
-    Signals: ``renderClicked(str test)``, ``testSelected(str)``, ``reloadClicked()``, and the form's
+    Signals: ``renderClicked(str test)``, ``testSelected(str)``, and the form's
     ``createClicked()`` / ``pickClicked(int, int)``."""
 
     renderClicked = QtCore.Signal(str)
     testSelected = QtCore.Signal(str)
-    reloadClicked = QtCore.Signal()
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -231,12 +230,8 @@ class DesignPanel(QtWidgets.QWidget):
         head = QtWidgets.QHBoxLayout()
         cap = QtWidgets.QLabel("Stored viewing tests")
         cap.setStyleSheet("font-weight: bold;")
-        self.reload_button = QtWidgets.QPushButton("Reload")
-        self.reload_button.setToolTip("Read the project's codebook and tests again")
-        self.reload_button.clicked.connect(self.reloadClicked)
         head.addWidget(cap)
         head.addStretch(1)
-        head.addWidget(self.reload_button)
         left.addLayout(head)
         self.test_list = TestList()
         left.addWidget(self.test_list, 1)

@@ -76,6 +76,8 @@ class EvaluateView(QtWidgets.QWidget):
         if app is not None:
             app.aboutToQuit.connect(self.shutdown)
         session.projectChanged.connect(self.load)
+        session.dataChanged.connect(self._data_changed)
+        self._pending: set = set()
         self.load()
 
     # ------------------------------------------------------------------ layout
@@ -95,7 +97,6 @@ class EvaluateView(QtWidgets.QWidget):
         lay.addWidget(self.message)
         lay.addWidget(self.tabs, 1)
 
-        self.design_panel.reloadClicked.connect(self.load)
         self.design_panel.createClicked.connect(lambda: self.create_test())
         self.design_panel.pickClicked.connect(self._pick)
         self.design_panel.renderClicked.connect(lambda name: self.render(name))
@@ -103,6 +104,7 @@ class EvaluateView(QtWidgets.QWidget):
         sp = self.session_panel
         sp.message.connect(self._show_message)
         sp.stateChanged.connect(lambda state: self._viewer_mode(state != "start"))
+        sp.stateChanged.connect(lambda state: self._apply_pending() if state == "start" else None)
         sp.ratingCommitted.connect(self._rating_committed)
         sp.fullScreenToggled.connect(self.set_full_screen)
         rp = self.results_panel
@@ -136,7 +138,15 @@ class EvaluateView(QtWidgets.QWidget):
             self._show_message(NO_PROJECT_TEXT)
             return False
         self.tabs.setEnabled(True)
+        self._load_codebook()
+        self.refresh()
+        return True
+
+    def _load_codebook(self) -> None:
+        """The codebook's held-out sentences into the form (a message without one)."""
         self._show_message("")
+        self.codebook = None
+        self.form.set_sentences([])
         try:
             self.codebook = loading.read_codebook(self.directory)
         except loading.NotReady as exc:
@@ -151,8 +161,25 @@ class EvaluateView(QtWidgets.QWidget):
                 self._show_message("The codebook has no held-out sentences: import with a "
                                    "held-out split and build the codebook again")
         self.design_panel.form.create_button.setEnabled(self.codebook is not None)
-        self.refresh()
-        return True
+
+    def _data_changed(self, kinds) -> None:
+        """A new codebook (its held-out sentences) or tests, stimuli and ratings stored by
+        another process are shown; never while a viewer rates (applied after the session)."""
+        todo = set(kinds) & {"codebook", "viewing_tests"}
+        if not todo or self.project is None:
+            return
+        self._pending |= todo
+        if self.session_panel.state == "start":
+            self._apply_pending()
+
+    def _apply_pending(self) -> None:
+        todo, self._pending = self._pending, set()
+        if self.project is None:
+            return
+        if "codebook" in todo:
+            self._load_codebook()
+        if "viewing_tests" in todo:
+            self.refresh(self.design_panel.test_list.selected() or None)
 
     def refresh(self, select: str | None = None) -> None:
         """Re-read the stored tests into the list, the session's and the results' choosers."""

@@ -1,4 +1,4 @@
-"""Control strips of the Synthesis view: the message bar with Reload (:class:`MessageBar`) and
+"""Control strips of the Synthesis view: the message bar (:class:`MessageBar`) and
 the Synthesise button with the job bar that runs one background job at a time, a synthesis or
 an export (:class:`RunBar`).
 
@@ -15,12 +15,8 @@ __all__ = ["MessageBar", "RunBar"]
 
 
 class MessageBar(QtWidgets.QWidget):
-    """Why synthesis cannot start (or a warning), selectable, on a pale red band; and Reload.
-
-    Signal: ``reloadClicked()``.
-    """
-
-    reloadClicked = QtCore.Signal()
+    """Why synthesis cannot start (or a warning), selectable, on a pale red band (no Reload:
+    the view follows the project's changes, ``Session.dataChanged``)."""
 
     def __init__(self, text: str = "", parent=None):
         super().__init__(parent)
@@ -30,11 +26,6 @@ class MessageBar(QtWidgets.QWidget):
         self.message.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
         self.message.setStyleSheet("padding: 6px; background: #fde8e4; color: #7a1a0a;")
         lay.addWidget(self.message, 1)
-        self.reload_button = QtWidgets.QPushButton("Reload")
-        self.reload_button.setToolTip("Read PROJECT/codebook.npz and the model again (after "
-                                      "building a new codebook)")
-        self.reload_button.clicked.connect(self.reloadClicked)
-        lay.addWidget(self.reload_button, 0, QtCore.Qt.AlignmentFlag.AlignTop)
 
     def show_message(self, text: str) -> None:
         """Show ``text``; an empty text hides the band."""

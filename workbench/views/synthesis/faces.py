@@ -27,11 +27,12 @@ class FacePicker(QtWidgets.QWidget):
     lips" and "match opening".
 
     Signals: ``faceChanged(str)`` (the face's name, "" for the talker only);
-    ``optionsChanged()`` (transfer or lip scaling).
+    ``optionsChanged()`` (transfer or lip scaling); ``addClicked()`` (Add face...).
     """
 
     faceChanged = QtCore.Signal(str)
     optionsChanged = QtCore.Signal()
+    addClicked = QtCore.Signal()
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -39,8 +40,8 @@ class FacePicker(QtWidgets.QWidget):
         lay.setContentsMargins(0, 0, 0, 0)
         self.combo = QtWidgets.QComboBox()
         self.combo.setToolTip("Show a new face speaking the synthesis beside the talker: the "
-                              "talker's offsets on its mean shape and appearance (add faces "
-                              "with  workbench face add PROJECT NAME IMAGE_OR_VIDEO)")
+                              "talker's offsets on its mean shape and appearance (Add face... "
+                              "makes one from a photo or a video)")
         self.transfer_combo = QtWidgets.QComboBox()
         for text, key, tip in TRANSFERS:
             self.transfer_combo.addItem(text, key)
@@ -58,6 +59,11 @@ class FacePicker(QtWidgets.QWidget):
         lay.addWidget(self.transfer_combo)
         lay.addWidget(self.scale_check)
         lay.addWidget(self.match_check)
+        self.add_button = QtWidgets.QPushButton("Add face...")
+        self.add_button.setToolTip("Make a new face from a photo or a video of a person (its "
+                                   "landmarks by dlib's proposals, research use only)")
+        self.add_button.clicked.connect(self.addClicked)
+        lay.addWidget(self.add_button)
         self.set_faces([])
         self.combo.currentIndexChanged.connect(lambda _i: self.faceChanged.emit(self.face()))
         self.transfer_combo.currentIndexChanged.connect(lambda _i: self.optionsChanged.emit())

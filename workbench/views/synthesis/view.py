@@ -121,6 +121,9 @@ class SynthView(QtWidgets.QWidget):
             app.aboutToQuit.connect(self.shutdown)
         session.projectChanged.connect(lambda: self.load())
         session.modelChanged.connect(self._model_changed)
+        session.dataChanged.connect(self._data_changed)
+        self._pending_load = False
+        self.run_bar.finished.connect(lambda _kind: self._load_if_pending())
         self.load()
 
     # ------------------------------------------------------------------ layout
@@ -138,7 +141,7 @@ class SynthView(QtWidgets.QWidget):
         self.notes_label.setWordWrap(True)
         self.notes_label.setStyleSheet("color: #555;")
         # the panels' widgets, under the view's names
-        self.message, self.reload_button = self.message_bar.message, self.message_bar.reload_button
+        self.message = self.message_bar.message
         self.text_edit = self.input_panel.text_edit
         self.synth_button, self.job_bar = self.run_bar.synth_button, self.run_bar.job_bar
         self.preview, self.trajectory = self.results.preview, self.results.trajectory
@@ -166,7 +169,7 @@ class SynthView(QtWidgets.QWidget):
         lay.addWidget(self.content, 1)
         self.content.setEnabled(False)
 
-        self.message_bar.reloadClicked.connect(lambda: self.load(self.directory))
+        self.face_picker.addClicked.connect(lambda: self.add_face_dialog())
         self.input_panel.submitted.connect(lambda: self.synthesise())
         self.run_bar.synthesiseClicked.connect(lambda: self.synthesise())
         self.run_bar.started.connect(lambda _kind: self._update_buttons())
@@ -221,6 +224,47 @@ class SynthView(QtWidgets.QWidget):
         self.list_faces()
         return self._resolve_model()
 
+    def _data_changed(self, kinds) -> None:
+        """The project changed (``Session.dataChanged``): a new codebook (Build, or
+        ``workbench codebook``) is loaded, once the running job is done; new faces listed."""
+        if "codebook" in kinds and self._is_session_project():
+            if self.run_bar.busy():
+                self._pending_load = True
+            else:
+                self.load()
+        elif "faces" in kinds:
+            self.list_faces()
+
+    def _is_session_project(self) -> bool:
+        p = self.session.project
+        return p is not None and (self.directory is None or
+                                  Path(p.directory).resolve() == self.directory.resolve())
+
+    def _load_if_pending(self) -> None:
+        if self._pending_load and not self.run_bar.busy():
+            self._pending_load = False
+            self.load()
+
+    def add_face_dialog(self):
+        """The Add face... dialog (kept as ``face_dialog``): a new face from an image or a
+        video, made in the background; the Face selector lists it when it is stored."""
+        from workbench.views.synthesis.add_face import AddFaceDialog
+
+        store = self._store()
+        if store is None or self.model is None:
+            self._error("Adding a face needs a project with a codebook and its model")
+            return None
+        dlg = AddFaceDialog(store.directory, self.model, self)
+        dlg.added.connect(self._face_added)
+        dlg.open()
+        self.face_dialog = dlg
+        return dlg
+
+    def _face_added(self, name: str) -> None:
+        self.list_faces()
+        self.session.poll_changes()
+        self._say(f"Added the face {name}: choose it in the Face selector")
+
     def _not_ready(self, text: str) -> bool:
         self._show_message(text)
         self._say(text.split(":")[0])
@@ -264,8 +308,8 @@ class SynthView(QtWidgets.QWidget):
         except Exception as exc:                       # an old or damaged store: a message
             self._error(f"Cannot list the faces: {error_text(exc)}")
             names = []
-        self.face_picker.set_faces(names, "No stored faces: add one with  workbench face add "
-                                          "PROJECT NAME IMAGE_OR_VIDEO")
+        self.face_picker.set_faces(names, "No stored faces: Add face... makes one from a photo "
+                                          "or a video")
         return names
 
     def _chosen_face(self):
@@ -443,8 +487,6 @@ class SynthView(QtWidgets.QWidget):
         ready = self.codebook is not None and self.model is not None
         busy = self.run_bar.busy()
         self.synth_button.setEnabled(ready and not busy)
-        self.reload_button.setEnabled(not busy and (self.directory is not None
-                                                    or self.session.project is not None))
         self.export_bar.set_ready(self.utterance is not None and not busy)
 
     # ------------------------------------------------------------------ export
