@@ -56,6 +56,7 @@ def build(view) -> QtWidgets.QHBoxLayout:
     view.spread_spin.setRange(1, 5000)
     view.spread_spin.setValue(SPREAD_FRAMES)
     view.spread_spin.setSuffix(" frames")
+    view.spread_spin.setMaximumWidth(96)
     view.spread_spin.setToolTip("How many frames Shift+D proposes on, spread over the talker's "
                                 "training recordings (new frames each time)")
     view.spread_spin.setEnabled(view.proposals.available)

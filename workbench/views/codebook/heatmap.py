@@ -105,6 +105,25 @@ class CellImage(pg.ImageItem):
         self.cellHovered.emit(*(cell or (-1, -1)))
 
 
+#: a phoneme with fewer observations has too noisy a mean trajectory for its nearest
+#: neighbours (Table 1) to mean much: starred in the heatmap and the rank table
+FEW_OBSERVATIONS = 20
+
+
+def few_observed(phonemes, counts: dict) -> list[str]:
+    """The ``phonemes`` with fewer than :data:`FEW_OBSERVATIONS` observations in ``counts``."""
+    return [p for p in phonemes if p in counts and counts[p] < FEW_OBSERVATIONS]
+
+
+def few_text(few: list[str], counts: dict) -> str:
+    """What the star means, with each starred phoneme's count ('' when none is starred)."""
+    if not few:
+        return ""
+    return (f"* fewer than {FEW_OBSERVATIONS} observations, too few for a stable mean "
+            "trajectory, so their most similar phonemes mean little: "
+            + ", ".join(f"{p.lower()} ({counts[p]})" for p in few))
+
+
 class HeatmapPanel(QtWidgets.QWidget):
     """``S`` as an image with phoneme ticks on both axes, a colour bar, viseme separators,
     the selected pair outlined and a hover read-out ("m - p: 0.87").
@@ -120,6 +139,7 @@ class HeatmapPanel(QtWidgets.QWidget):
     def __init__(self, parent=None):
         super().__init__(parent)
         self.labels: list[str] = []           # the phonemes shown, in display order
+        self.counts: dict[str, int] = {}      # observations per phoneme
         self.matrix = np.zeros((0, 0))        # S in display order
         lay = QtWidgets.QVBoxLayout(self)
         lay.setContentsMargins(0, 0, 0, 0)
@@ -174,14 +194,21 @@ class HeatmapPanel(QtWidgets.QWidget):
         self.image.cellClicked.connect(self._clicked)
         self.image.cellHovered.connect(self._hovered)
 
-    def set_matrix(self, S: np.ndarray, labels: list[str], groups: list[int] = ()) -> None:
+    def set_matrix(self, S: np.ndarray, labels: list[str], groups: list[int] = (),
+                   counts: dict | None = None) -> None:
         """Show ``S`` (n, n, already in display order) labelled ``labels``; a separator line
-        before every index in ``groups``."""
+        before every index in ``groups``; ``counts`` (phoneme -> observations): phonemes with
+        fewer than :data:`FEW_OBSERVATIONS` are starred on the axes, the tooltip says how
+        many."""
         self.matrix, self.labels = np.asarray(S, float), list(labels)
+        self.counts = dict(counts or {})
+        few = few_observed(self.labels, self.counts)
         n = len(labels)
         self.image.setImage(self.matrix, autoLevels=False, levels=(0.0, 1.0))
         self.image.setRect(QtCore.QRectF(0, 0, n, n))
-        ticks = [(k + 0.5, lab.lower()) for k, lab in enumerate(labels)]
+        ticks = [(k + 0.5, lab.lower() + ("*" if lab in few else ""))
+                 for k, lab in enumerate(labels)]
+        self.glw.setToolTip(few_text(few, self.counts))
         # labels alternate between opposite axes (rows left / right, columns bottom / top)
         # so that 40 of them fit beside a few hundred pixels
         for name, part in (("left", 0), ("right", 1), ("bottom", 0), ("top", 1)):
@@ -208,8 +235,10 @@ class HeatmapPanel(QtWidgets.QWidget):
         if r < 0 or r >= len(self.labels):
             self.hover_label.setText(" ")
             return
+        few = few_observed([self.labels[r], self.labels[c]], self.counts)
+        note = "".join(f"; {p.lower()}: only {self.counts[p]} observations" for p in few)
         self.hover_label.setText(f"{self.labels[r].lower()} - {self.labels[c].lower()}: "
-                                 f"{self.matrix[r, c]:.2f}")
+                                 f"{self.matrix[r, c]:.2f}{note}")
 
 
 class PairPlot(pg.PlotWidget):

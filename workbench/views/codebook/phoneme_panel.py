@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6 import QtCore, QtWidgets
+from PySide6 import QtCore, QtGui, QtWidgets
 
 __all__ = ["RankTable", "PhonemePanel", "PHONE_ROLE", "SORT_ROLE"]
 
@@ -51,12 +51,20 @@ class RankTable(QtWidgets.QTableWidget):
     def phone_text(ipa: str, phone: str) -> str:
         return f"/{ipa}/ {phone}"
 
-    def set_table(self, table: list[dict]) -> None:
-        """Fill from ``Codebook.table(k)``; rows in its order."""
+    def set_table(self, table: list[dict], counts: dict | None = None) -> None:
+        """Fill from ``Codebook.table(k)``; rows in its order. ``counts`` (phoneme ->
+        observations): a phoneme with fewer than ``FEW_OBSERVATIONS`` is starred, in orange,
+        its tooltip saying how many."""
+        from workbench.views.codebook.heatmap import FEW_OBSERVATIONS
+
+        counts = counts or {}
         self.setSortingEnabled(False)
         self.setRowCount(len(table))
         for r, row in enumerate(table):
-            cells = [(self.phone_text(row["ipa"], row["phone"]), row["phone"], r)]
+            n_obs = counts.get(row["phone"])
+            few = n_obs is not None and n_obs < FEW_OBSERVATIONS
+            cells = [(self.phone_text(row["ipa"], row["phone"]) + (" *" if few else ""),
+                      row["phone"], r)]
             cells += [(f"{self.phone_text(x['ipa'], x['phone'])} {x['score']:.2f}",
                        x["phone"], float(x["score"])) for x in row["ranks"][:self.k]]
             for c in range(self.k + 1):
@@ -64,6 +72,10 @@ class RankTable(QtWidgets.QTableWidget):
                 item = _SortItem(text)
                 item.setData(PHONE_ROLE, phone)
                 item.setData(SORT_ROLE, key)
+                if few:
+                    item.setForeground(QtGui.QColor(200, 90, 0))
+                    item.setToolTip(f"/{row['ipa']}/ has only {n_obs} observations (fewer than "
+                                    f"{FEW_OBSERVATIONS}): its most similar phonemes mean little")
                 self.setItem(r, c, item)
         self.setSortingEnabled(True)
         self.sortByColumn(0, QtCore.Qt.SortOrder.AscendingOrder)

@@ -233,7 +233,7 @@ class CodebookView(QtWidgets.QWidget):
             return
         cb = codebook
         self.parameter = 0
-        self.rank_table.set_table(cb.table(3))
+        self.rank_table.set_table(cb.table(3), self.observation_counts())
         self._draw_heatmap()
         first = "P" if "P" in cb.phonemes else cb.phonemes[0]
         near = cb.most_similar(first, 1)
@@ -245,6 +245,11 @@ class CodebookView(QtWidgets.QWidget):
         self.sentence_panel.set_sentences(items, sid or cb.sentences[0])
         self.select_sentence(sid or cb.sentences[0])
         self.codebookChanged.emit(cb)
+
+    def observation_counts(self) -> dict[str, int]:
+        """Training observations per phoneme of the shown codebook."""
+        cb = self.codebook
+        return {} if cb is None else {p: len(cb.observations.of(p)) for p in cb.phonemes}
 
     def parameter_names(self) -> list[str]:
         """'p1'..'pk' (shape) then 'q1'..'ql' (appearance)."""
@@ -300,7 +305,8 @@ class CodebookView(QtWidgets.QWidget):
         else:
             self.order, groups = list(range(len(cb.phonemes))), []
         o = np.asarray(self.order, int)
-        self.heatmap.set_matrix(cb.S[np.ix_(o, o)], [cb.phonemes[i] for i in o], groups)
+        self.heatmap.set_matrix(cb.S[np.ix_(o, o)], [cb.phonemes[i] for i in o], groups,
+                                self.observation_counts())
         self.heatmap.set_selection(*(self.pair or (None, None)))
 
     def _cell_clicked(self, a: str, b: str) -> None:
