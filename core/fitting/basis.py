@@ -45,12 +45,19 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+import scipy.sparse as sp
 from scipy.ndimage import distance_transform_edt
+
+try:                    # the kernel of ``csr_matrix @ dense`` without scipy's dispatch (~10 us)
+    from scipy.sparse._sparsetools import csr_matvecs as _csr_matvecs
+except ImportError:     # pragma: no cover - private in scipy; the public product then
+    _csr_matvecs = None
 
 from core.model.warp import PiecewiseAffineWarp
 from core.shape.align import Similarity
 
-__all__ = ["LUMA", "FitLevel", "similarity_basis", "extend_outside", "pyramid_images", "mv", "vm"]
+__all__ = ["LUMA", "FitLevel", "WarpSampler", "similarity_basis", "extend_outside",
+           "pyramid_images", "mv", "vm"]
 
 LUMA = np.array([0.299, 0.587, 0.114])   # ITU-R BT.601, as cv2.COLOR_RGB2GRAY
 _MAX_K_ELEMENTS = 25_000_000            # n_feat * (m+1) * nq above which K is not precomputed
@@ -105,6 +112,58 @@ def _gradient(img: np.ndarray) -> np.ndarray:
     """Central-difference gradient of (h, w, C) -> (h, w, C, 2), x then y."""
     gy, gx = np.gradient(img, axis=(0, 1))
     return np.stack([gx, gy], axis=-1).astype(np.float32)
+
+
+class WarpSampler:
+    """:meth:`PiecewiseAffineWarp.to_base` of a grey float32 image with its maps precomputed
+    (issue #23): the warp's runs of pixels sharing a triangle and a row get their start
+    position and per-pixel step from one sparse product ``B @ S`` (3 vertex weights per run,
+    the same weights ``to_base`` uses), then the per-pixel positions ``start + k step`` (the
+    same complex64 arithmetic, so the samples are bit-identical to ``to_base``) feed one
+    ``cv2.remap``. Finite shapes only (the fitter checks them); read-only, thread-safe."""
+
+    def __init__(self, warp: PiecewiseAffineWarp):
+        vi, w = warp._run_vi, warp._run_w                       # (3, r), (2, 3, r)
+        r = vi.shape[1]
+        self.n_runs, self.n_pixels, self.layout = r, warp.n_pixels, warp._layout
+        rows = np.repeat(np.arange(2 * r), 3)
+        cols = np.concatenate([vi.T, vi.T]).ravel()
+        data = np.concatenate([w[0].T, w[1].T]).ravel()
+        self.B = sp.csr_matrix((data, (rows, cols)), shape=(2 * r, len(warp.base_points)))
+        self.run_of_pixel = np.repeat(np.arange(r), warp._run_counts)
+        self.k = warp._k
+        self._csr = (2 * r, self.B.shape[1], self.B.indptr, self.B.indices, self.B.data)
+
+    def positions(self, S: np.ndarray) -> np.ndarray:
+        """(n_pad,) complex64 x + iy of every base pixel (plus layout padding) for shape S."""
+        if _csr_matvecs is not None:
+            n_rows, n_cols, ip, ix, data = self._csr
+            out = np.zeros((n_rows, 2))
+            _csr_matvecs(n_rows, n_cols, 2, ip, ix, data,
+                         np.ascontiguousarray(S, dtype=np.float64).ravel(), out.ravel())
+        else:
+            out = self.B @ S
+        sc = out.astype(np.float32).view(np.complex64).ravel()
+        r, idx = self.n_runs, self.run_of_pixel
+        out = sc[r:].take(idx)
+        out *= self.k
+        out += sc[:r].take(idx)
+        return out
+
+    def sample(self, img: np.ndarray, S: np.ndarray) -> np.ndarray:
+        """``warp.to_base(img, S)`` for a 2-D float32 image and a finite (n, 2) float64 S:
+        (n_pix,) float32 (a fresh array)."""
+        maps = self.positions(S).view(np.float32).reshape(*self.layout, 2)
+        out = cv2.remap(img, maps, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                        borderValue=0.0)
+        return out.reshape(-1)[: self.n_pixels]
+
+
+def _rot90(v: np.ndarray) -> np.ndarray:
+    """i * z of flattened interleaved (x1, y1, ...) vectors (rows of ``v``'s last axis)."""
+    out = np.empty_like(v)
+    out[..., 0::2], out[..., 1::2] = -v[..., 1::2], v[..., 0::2]
+    return out
 
 
 class FitLevel:
@@ -189,10 +248,12 @@ class FitLevel:
                 np.add.at(per_tri[:, cc], (np.arange(len(tri)), tri[:, k + 1]), tri_inv[:, k, cc])
                 np.add.at(per_tri[:, cc], (np.arange(len(tri)), tri[:, 0]), -tri_inv[:, k, cc])
         self.vertex_map = np.einsum("vt,tcj->vcj", avg, per_tri).reshape(2 * n, n)
+        self._composition_tensor()
         # --- appearance ------------------------------------------------------------------------
         mask = warp.mask
         C = mean_img.shape[-1]
         self.n_channels, self.n_pixels = C, warp.n_pixels
+        self.sampler = WarpSampler(warp)
         n_feat = self.n_pixels * C
         A0 = mean_img[mask].reshape(n_feat).astype(np.float64)
         m_raw = len(comp_img)
@@ -256,6 +317,42 @@ class FitLevel:
             L = (self.A @ SD_all).reshape(m, m + 1, nq)
             self.L = np.ascontiguousarray(L.transpose(1, 0, 2).reshape(m + 1, m * nq),
                                           dtype=np.float32)
+
+    def _composition_tensor(self) -> None:
+        """The composition and projection of one update in the reference frame, as small
+        products (issue #23; fitter's ``_update_ref``). With ``s = s0 + Q_s c`` the current
+        reference shape and ``d = Q dc``, the composed shape is ``N(y)``, ``y = s - J(s) d``,
+        ``J(s)`` the per-vertex averaged affine of s0 -> s (``vertex_map``), linear in s. Its
+        projections onto Q needed by the similarity loop are ``Q^T y = Q^T s0 + (0, c) -
+        T(c)[0] dc`` and ``Q^T i y = Q^T i s0 + Q^T i Q_s c - T(c)[1] dc``, with ``T(c) =
+        sum_j (1, c)_j TT_j`` and ``TT_j = (Q^T J(q_j) Q, Q^T i J(q_j) Q)``, q_0 = s0, q_j the
+        shape columns of Q."""
+        n, Q = self.n_points, self.Q
+        nq = Q.shape[1]
+        Vm = self.vertex_map                                           # (2n, n)
+
+        def J_of(q_flat):          # matrix of d -> J(q) d, (2n, 2n)
+            V = (Vm @ q_flat.reshape(n, 2)).reshape(n, 2, 2)           # [v, c, r]
+            out = np.zeros((2 * n, 2 * n))
+            for r in range(2):
+                for cc in range(2):
+                    out[2 * np.arange(n) + r, 2 * np.arange(n) + cc] = V[:, cc, r]
+            return out
+
+        qs = [self.s0.reshape(-1)] + [Q[:, 4 + j] for j in range(self.n_shape)]
+        TT = np.empty((len(qs), 2, nq, nq))
+        for j, q in enumerate(qs):
+            JQ = J_of(q) @ Q
+            TT[j, 0] = Q.T @ JQ
+            TT[j, 1] = Q.T @ _rot90(JQ.T).T
+        self.TT = np.ascontiguousarray(TT.reshape(len(qs), 2 * nq * nq))
+        s0f = self.s0.reshape(-1)
+        self.QT = np.ascontiguousarray(Q.T)
+        self.Qt_s0 = Q.T @ s0f
+        self.Qt_is0 = Q.T @ _rot90(s0f)
+        self.Qt_iQs = Q.T @ _rot90(Q[:, 4:].T).T                          # (nq, k)
+        self.sim_Gu = -(self.sim_from_c @ self.Q_unit[:4])                # (4, 3)
+        self.shape_Gu = np.ascontiguousarray(-self.Q_unit[4:])            # (k, 3)
 
     # --- per-iteration algebra ------------------------------------------------------------------
     def template_gradient(self, lam: np.ndarray) -> np.ndarray:

@@ -90,7 +90,9 @@ class FitResult:
     pose : Similarity, model frame -> image (``FaceModel`` convention).
     p : (k,) float, shape parameters of ``model.shape`` (modes the fitter did not use are 0).
     q : (l,) float, parameters of the model's RGB appearance for the final shape
-        (``model.appearance.project``), comparable across frames and fitters.
+        (``model.appearance.project``), comparable across frames and fitters. Computed on
+        first access (an RGB sample and a product of ``3 n_pix x l``, ~0.2 ms; a tracker
+        reads it only for the fit it keeps).
     errors : RMS appearance residual (grey levels, 0..255) of the image warped by the shape
         each iteration started from, after its best fit in the fitter's appearance subspace;
         coarse levels first, the last entry is at the final shape at the finest level
@@ -105,11 +107,25 @@ class FitResult:
     landmarks: np.ndarray
     pose: Similarity
     p: np.ndarray
-    q: np.ndarray
+    q: np.ndarray = None
     errors: list[float] = field(default_factory=list)
     n_iters: int = 0
     converged: bool = False
     level_iters: list[int] = field(default_factory=list)
+    _q_from: object = field(default=None, repr=False, compare=False)
+
+
+def _get_q(self: FitResult) -> np.ndarray:
+    if self._q is None and self._q_from is not None:
+        self._q, self._q_from = self._q_from(), None
+    return self._q
+
+
+def _set_q(self: FitResult, value) -> None:
+    self._q = value
+
+
+FitResult.q = property(_get_q, _set_q)      # lazy: the dataclass __init__ goes through it
 
 
 def fit_error(model: FaceModel, image: np.ndarray, landmarks: np.ndarray) -> float:
@@ -146,6 +162,14 @@ def _procrustes(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarra
     c = np.vdot(zs, zd) / max(np.vdot(zs, zs).real, 1e-300)
     M = np.array([[c.real, -c.imag], [c.imag, c.real]])
     return M, md - M @ ms
+
+
+def _mat(m: complex) -> np.ndarray:
+    return np.array([[m.real, -m.imag], [m.imag, m.real]])
+
+
+def _vec(t: complex) -> np.ndarray:
+    return np.array([t.real, t.imag])
 
 
 class AAMFitter:
@@ -316,7 +340,7 @@ class AAMFitter:
             converged = ok
         # final error at the finest level (or at the level where the fit diverged)
         if np.isfinite(S).all():
-            errors.append(self._error(lev, feats[d], state[3])[0])
+            errors.append(self._final_error(lev, feats[d], state[3]))
         else:
             errors.append(float("nan"))
         M, t, c, _ = state
@@ -328,13 +352,29 @@ class AAMFitter:
         if fmask is not None:
             landmarks[fmask] = fpos[fmask]
         if np.isfinite(landmarks).all():     # = model.appearance.project (float32, one GEMV)
-            a = self.model.appearance.sample(image, landmarks)
-            q = mv(self._app_components, a - self._app_mean).astype(float)
+            q, q_from = None, lambda: self._appearance_q(image, landmarks)
         else:
-            q = np.full(self.model.appearance.n_modes, np.nan)
+            q, q_from = np.full(self.model.appearance.n_modes, np.nan), None
         return FitResult(landmarks=landmarks, pose=pose, p=p, q=q, errors=errors,
                          n_iters=int(sum(level_iters)), converged=bool(converged and not diverged),
-                         level_iters=level_iters)
+                         level_iters=level_iters, _q_from=q_from)
+
+    def _appearance_q(self, image: np.ndarray, landmarks: np.ndarray) -> np.ndarray:
+        a = self.model.appearance.sample(image, landmarks)
+        with single_threaded_blas():
+            return mv(self._app_components, a - self._app_mean).astype(float)
+
+    @classmethod
+    def _final_error(cls, lev: FitLevel, img: np.ndarray, S: np.ndarray) -> float:
+        """``_error(lev, img, S)[0]`` (the fast sampler and the appearance rows only where
+        the image is grey float32)."""
+        if lev.n_channels != 1 or img.ndim != 2 or img.dtype != np.float32:
+            return cls._error(lev, img, S)[0]
+        e0 = lev.sampler.sample(img, S)
+        e0 -= lev.A0
+        lam = lev.A @ e0
+        r2 = float(np.dot(e0, e0)) - float(np.dot(lam, lam))
+        return float(np.sqrt(max(r2, 0.0) / len(e0)))
 
     # ------------------------------------------------------------------------------------------
     @staticmethod
@@ -393,6 +433,102 @@ class AAMFitter:
                    eps: float, errors: list[float]):
         """Iterate at one level from the level-image shape S. Returns ((M, t, c, S), iters,
         stopped-on-small-update, diverged)."""
+        if fixed is None and self._update == "compose" and lev.n_channels == 1 \
+                and img.ndim == 2 and img.dtype == np.float32:
+            return self._fit_level_fast(lev, img, S, cap, eps, errors)
+        return self._fit_level_general(lev, img, S, fixed, cap, eps, errors)
+
+    def _fit_level_fast(self, lev: FitLevel, img: np.ndarray, S: np.ndarray, cap: int,
+                        eps: float, errors: list[float]):
+        """:meth:`_fit_level_general` without fixed points, grey, compositional (issue #23):
+        the same iteration with the warp's maps precomputed (:class:`WarpSampler`), the
+        composition and projection done in the reference frame from precomputed small
+        products (``FitLevel._composition_tensor``), the similarity kept as complex scalars,
+        and, for the simultaneous / alternating algorithms, ``SD^T e`` as ``SD^T e0 - C^T
+        lambda`` (no template image is formed)."""
+        if not np.isfinite(S).all():
+            return (np.eye(2), np.zeros(2), np.zeros(lev.n_shape), S), 0, False, True
+        M, t = _procrustes(lev.s0, S)
+        m, tz = complex(M[0, 0], M[1, 0]), complex(t[0], t[1])
+        scale0 = abs(m)
+        lim = None if _CLAMP_SD is None else _CLAMP_SD * lev.shape_sd
+        M, t, c = self._project(lev, S, M, t, lev.Q.T, lev.Q_unit)
+        m, tz = complex(M[0, 0], M[1, 0]), complex(t[0], t[1])
+        if lim is not None:
+            c = np.minimum(np.maximum(c, -lim), lim)
+        Qs, s0z = lev.Q_shape, lev.s0z
+        S = ((s0z + (Qs @ c).view(np.complex128)) * m + tz).view(np.float64).reshape(-1, 2)
+        sample, A0, n_pix, nq = lev.sampler.sample, lev.A0, lev.n_pixels, lev.n_params
+        algo = self.algorithm
+        po = algo == "project-out"
+        RA, A = lev.RA, lev.A
+        TT, Qt_s0, Qt_is0, Qt_iQs = lev.TT, lev.Qt_s0, lev.Qt_is0, lev.Qt_iQs
+        sim, sim_Gu, shape_Gu = lev.sim_from_c, lev.sim_Gu.tolist(), lev.shape_Gu
+        caug = np.empty(len(c) + 1)
+        caug[0] = 1.0
+        lam = None
+        dot, sqrt = np.dot, np.sqrt
+        for it in range(1, cap + 1):
+            e0 = sample(img, S)
+            e0 -= A0
+            if po:
+                both = RA @ e0
+                dc, lam_best = both[:nq].astype(np.float64), both[nq:]
+            else:
+                lam_best = A @ e0
+            r2 = float(dot(e0, e0)) - float(dot(lam_best, lam_best))
+            errors.append(float(sqrt(max(r2, 0.0) / n_pix)))
+            if not po:
+                if algo == "alternating" or lam is None:
+                    lam = lam_best.astype(np.float64)
+                g = lev.template_gradient(lam)
+                H, Cm = lev.hessian_terms(lam, g)
+                sd_e0 = lev.sd_times(g, e0)
+                if algo == "simultaneous":
+                    b_l = lam_best - lam          # = A e, the rows of A being orthonormal
+                    # b_p - Cm^T b_l with b_p = SD^T (e0 - A^T lam) = SD^T e0 - Cm^T lam
+                    dc = np.linalg.solve(H - Cm.T @ Cm, sd_e0 - Cm.T @ lam_best)
+                    lam = lam + (b_l - Cm @ dc)
+                else:
+                    dc = np.linalg.solve(H, sd_e0 - Cm.T @ lam)
+            # composition (N o W) o (N o W)(dc)^-1 and projection, in the reference frame
+            caug[1:] = c
+            T2 = (caug @ TT).reshape(2, nq, nq) @ dc
+            qy = Qt_s0 - T2[0]
+            qy[4:] += c
+            qiy = Qt_is0 + Qt_iQs @ c - T2[1]
+            (a0, a1, a2, a3), (b0, b1, b2, b3) = (sim @ qy[:4]).tolist(), (sim @ qiy[:4]).tolist()
+            m1, t1 = 1.0 + 0j, 0j
+            for _ in range(4):
+                w = 1.0 / m1
+                wt = w * t1
+                wr, wi, vr, vi = w.real, w.imag, wt.real, wt.imag
+                al = wr * a0 + wi * b0 + vr * sim_Gu[0][0] + vi * sim_Gu[0][1] + sim_Gu[0][2]
+                be = wr * a1 + wi * b1 + vr * sim_Gu[1][0] + vi * sim_Gu[1][1] + sim_Gu[1][2]
+                tx = wr * a2 + wi * b2 + vr * sim_Gu[2][0] + vi * sim_Gu[2][1] + sim_Gu[2][2]
+                ty = wr * a3 + wi * b3 + vr * sim_Gu[3][0] + vi * sim_Gu[3][1] + sim_Gu[3][2]
+                t1 += m1 * complex(tx, ty)
+                m1 *= complex(1.0 + al, be)
+                if max(abs(al), abs(be)) < 1e-10 and max(abs(tx), abs(ty)) < 1e-8:
+                    break
+            c = qy[4:] * wr + qiy[4:] * wi + shape_Gu @ (vr, vi, 1.0)
+            tz, m = tz + m * t1, m * m1
+            if lim is not None:
+                np.minimum(np.maximum(c, -lim, out=c), lim, out=c)
+            S_next = ((s0z + (Qs @ c).view(np.complex128)) * m + tz).view(np.float64
+                                                                         ).reshape(-1, 2)
+            move = float(np.abs(S_next - S).max())               # NaN if S_next is not finite
+            scale = abs(m)
+            if not move < np.inf or not 0.2 * scale0 < scale < 5.0 * scale0:
+                return (_mat(m), _vec(tz), c, S), it, False, True
+            S = S_next
+            if move < eps:
+                return (_mat(m), _vec(tz), c, S), it, True, False
+        return (_mat(m), _vec(tz), c, S), cap, False, False
+
+    def _fit_level_general(self, lev: FitLevel, img: np.ndarray, S: np.ndarray, fixed,
+                           cap: int, eps: float, errors: list[float]):
+        """The iteration of any fit (fixed points, RGB, additive update): module docstring."""
         Q, n = lev.Q, lev.n_points
         if fixed is not None:
             w = np.where(fixed[0], _FIX_WEIGHT, 1.0).repeat(2)

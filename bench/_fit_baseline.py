@@ -1,0 +1,74 @@
+"""Today's fitter as the baseline of the fitting benchmarks (issue #23): ``core/fitting`` and
+``core/tracking/tracker.py`` as they were at :data:`BASELINE_COMMIT` (before the issue's
+changes), loaded from git into private modules at bench time, so that every speed-up is
+measured against the old code in the same run, on the same machine load.
+
+:func:`baseline_fitting` returns a module namespace with the old ``AAMFitter`` (its ``basis``
+and ``blas`` from the same commit; ``core.model.warp`` is the current one, whose sampling
+functions the old fitter calls are unchanged); :func:`baseline_tracker_module` the old
+tracker module built on that fitter (``Tracker``, ``fit_no_worse``), for the tracking
+benchmarks. Needs ``git`` and the repository's history (``skipped`` otherwise).
+"""
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+import types
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+#: the commit of "today's" fitter and tracker (issue #23 was opened on it)
+BASELINE_COMMIT = "18a3bc427dc4567054b393aa2abe06d41dbe137e"
+_PKG = "_baseline_fitting"
+
+
+def _source(path: str) -> str:
+    return subprocess.run(["git", "-C", str(ROOT), "show", f"{BASELINE_COMMIT}:{path}"],
+                          capture_output=True, text=True, check=True).stdout
+
+
+def _load(name: str, path: str, replace: dict[str, str]) -> types.ModuleType:
+    full = f"{_PKG}.{name}"
+    if full in sys.modules:
+        return sys.modules[full]
+    src = _source(path)
+    for a, b in replace.items():
+        src = src.replace(a, b)
+    spec = importlib.util.spec_from_loader(full, loader=None)
+    mod = importlib.util.module_from_spec(spec)
+    mod.__file__ = f"<{BASELINE_COMMIT[:7]}:{path}>"
+    sys.modules[full] = mod
+    exec(compile(src, mod.__file__, "exec"), mod.__dict__)
+    return mod
+
+
+def _package() -> None:
+    if _PKG not in sys.modules:
+        pkg = types.ModuleType(_PKG)
+        pkg.__path__ = []
+        sys.modules[_PKG] = pkg
+
+
+_REPL = {"from core.fitting.basis ": f"from {_PKG}.basis ",
+         "from core.fitting.blas ": f"from {_PKG}.blas ",
+         "from core.fitting.fitter ": f"from {_PKG}.fitter "}
+
+
+def baseline_fitting() -> types.ModuleType:
+    """The old ``core.fitting.fitter`` module (``AAMFitter``, ``FitResult``)."""
+    _package()
+    _load("blas", "core/fitting/blas.py", _REPL)
+    _load("basis", "core/fitting/basis.py", _REPL)
+    return _load("fitter", "core/fitting/fitter.py", _REPL)
+
+
+def baseline_tracker_module() -> types.ModuleType:
+    """The old ``core.tracking.tracker`` module, on the old fitter."""
+    baseline_fitting()
+    return _load("tracker", "core/tracking/tracker.py", _REPL)
+
+
+def baseline_fitter(model, **kw):
+    """An old ``AAMFitter(model, **kw)``."""
+    return baseline_fitting().AAMFitter(model, **kw)
