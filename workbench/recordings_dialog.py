@@ -11,6 +11,7 @@ from pathlib import Path
 
 from PySide6 import QtCore, QtWidgets
 
+from workbench import file_dialogs
 from workbench.jobs import Job, JobBar
 
 __all__ = ["ImportRecordingsDialog", "VIDEO_FILTER"]
@@ -107,21 +108,21 @@ class ImportRecordingsDialog(QtWidgets.QDialog):
             self.settings.setValue("dialogs/recordings", str(Path(path).parent))
 
     def _add_files(self) -> None:
-        files, _ = QtWidgets.QFileDialog.getOpenFileNames(self, "Recordings", self._folder(),
+        files, _ = file_dialogs.get_open_file_names(self, "Recordings", self._folder(),
                                                           VIDEO_FILTER)
         if files:
             self._remember(files[0])
             self.add_paths(files)
 
     def _add_folder(self) -> None:
-        d = QtWidgets.QFileDialog.getExistingDirectory(self, "Folder of recordings",
+        d = file_dialogs.get_existing_directory(self, "Folder of recordings",
                                                        self._folder())
         if d:
             self._remember(d + "/")
             self.add_paths([d])
 
     def _pick_transcripts(self) -> None:
-        d = QtWidgets.QFileDialog.getExistingDirectory(self, "Alignments and transcripts",
+        d = file_dialogs.get_existing_directory(self, "Alignments and transcripts",
                                                        self._folder())
         if d:
             self.set_transcripts(d)

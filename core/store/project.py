@@ -192,6 +192,55 @@ MIGRATIONS: list[Callable[[sqlite3.Connection], None]] = [_v0_to_v1, _v1_to_v2, 
 assert len(MIGRATIONS) == SCHEMA_VERSION
 
 
+def _sqlite_library():
+    """The SQLite library Python's ``sqlite3`` module runs on (ctypes), or None."""
+    import ctypes
+    import _sqlite3
+    try:
+        lib = ctypes.CDLL(_sqlite3.__file__)        # resolves the symbols it links to
+        lib.sqlite3_db_filename.restype = ctypes.c_char_p
+        lib.sqlite3_db_filename.argtypes = [ctypes.c_void_p, ctypes.c_char_p]
+        lib.sqlite3_file_control.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int,
+                                             ctypes.c_void_p]
+        return lib
+    except (OSError, AttributeError):
+        return None
+
+
+_SQLITE = _sqlite_library()
+_FCNTL_PERSIST_WAL = 10                    # SQLITE_FCNTL_PERSIST_WAL
+
+
+def _persist_wal(conn: sqlite3.Connection, db: Path) -> bool:
+    """Keep ``project.sqlite-wal`` and ``-shm`` when this connection closes last.
+
+    SQLite's WAL index (``-shm``) is shared through POSIX advisory locks, and POSIX drops
+    *every* lock a process holds on a file when the process closes *any* descriptor of it. A
+    process that merely reads one of the project's files (Qt's file dialogs sniff the content
+    of the files they list to choose an icon; a backup or a hash would do the same) silently
+    loses its locks while its connection stays open; the next process to close its own
+    connection then believes it is the last one, checkpoints and deletes the ``-wal`` and
+    ``-shm`` files under the first, whose next statement fails with "disk I/O error" (issue
+    25). With ``SQLITE_FCNTL_PERSIST_WAL`` set the last connection still checkpoints but
+    deletes nothing, so the WAL index another process has mapped stays the file it is. Python
+    exposes no ``file_control``: the ``sqlite3*`` handle is read from the connection object
+    (CPython's layout: right after the object header) and used only if SQLite names this
+    database as its file. Returns whether it was set."""
+    import ctypes
+    if _SQLITE is None:
+        return False
+    try:
+        handle = ctypes.c_void_p.from_address(id(conn) + object.__basicsize__).value
+        name = _SQLITE.sqlite3_db_filename(handle, b"main") if handle else None
+        if not name or Path(os.fsdecode(name)).resolve() != db.resolve():
+            return False
+        on = ctypes.c_int(1)
+        return _SQLITE.sqlite3_file_control(handle, b"main", _FCNTL_PERSIST_WAL,
+                                            ctypes.byref(on)) == 0
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
 @lru_cache(maxsize=64)
 def _scheme_points(scheme: str) -> int:
     from core.shape.landmarks import SchemeError, get_scheme
@@ -290,6 +339,7 @@ class Project(ProjectContent, FaceStore, ViewingTestStore):
             conn.execute("PRAGMA synchronous=FULL")
         except sqlite3.Error as exc:
             raise StoreError(f"{db}: cannot open the project database ({exc})") from None
+        _persist_wal(conn, db)
         return conn
 
     @staticmethod
