@@ -103,6 +103,7 @@ class AddFaceDialog(QtWidgets.QDialog):
                 face = face_from_file(model, path, name=name, progress=progress, cancel=cancel)
                 progress(0.99, "storing the face")
                 save_face(project, face, replace=replace)
+            progress(1.0, "stored")
             return name, face.settings.get("notes", [])
 
         self.job = Job(work, self)
