@@ -192,6 +192,9 @@ class FitLevel:
         n = len(s0)
         self.s0, self.n_points = s0, n
         self.s0z = np.ascontiguousarray(s0).view(np.complex128).ravel()   # x + iy
+        self._s0_mean = complex(self.s0z.mean())
+        self._s0c = self.s0z - self._s0_mean
+        self._s0c_norm = max(float(np.vdot(self._s0c, self._s0c).real), 1e-300)
         self.triangles = tri = np.asarray(warp.triangles)
         # --- shape basis: similarity (M&B Sec. 4.2.2) + shape modes, orthonormalised ----------
         Lm = frame_from_model.matrix()[:2, :2]
@@ -311,7 +314,11 @@ class FitLevel:
             self._ab = np.triu_indices(nq)
             Ks = K[ii, jj] + np.where((ii != jj)[:, None, None], K[jj, ii], 0.0)
             self._ij = (ii, jj)
-            # float32 halves the memory traffic per iteration (the products are bandwidth
+            self._ij_flat = ii * (m + 1) + jj
+            full = np.zeros((nq, nq), np.intp)            # (a, b) -> index of its packed pair
+            full[self._ab] = np.arange(len(self._ab[0]))
+            full.T[self._ab] = np.arange(len(self._ab[0]))
+            self._ab_full = full            # float32 halves the memory traffic per iteration (the products are bandwidth
             # bound); the Schur complement H - C^T C keeps ~6 significant digits
             self.K2 = np.ascontiguousarray(Ks[:, self._ab[0], self._ab[1]], dtype=np.float32)
             L = (self.A @ SD_all).reshape(m, m + 1, nq)
@@ -353,6 +360,24 @@ class FitLevel:
         self.Qt_iQs = Q.T @ _rot90(Q[:, 4:].T).T                          # (nq, k)
         self.sim_Gu = -(self.sim_from_c @ self.Q_unit[:4])                # (4, 3)
         self.shape_Gu = np.ascontiguousarray(-self.Q_unit[4:])            # (k, 3)
+        # one product per update: (1, c) @ TTB = [T(c) flattened, (Q^T y, Q^T i y) + T(c) dc]
+        k = self.n_shape
+        base = np.zeros((1 + k, 2 * nq))
+        base[0, :nq], base[0, nq:] = self.Qt_s0, self.Qt_is0
+        base[1:, 4:nq] = np.eye(k)
+        base[1:, nq:] = self.Qt_iQs.T
+        self.TTB = np.ascontiguousarray(np.concatenate([self.TT, base], axis=1))
+        sim2 = np.zeros((8, 2 * nq))          # similarity rows of (Q^T y, Q^T i y)
+        sim2[:4, :4], sim2[4:, nq:nq + 4] = self.sim_from_c, self.sim_from_c
+        self.sim2 = sim2
+        self.s0_Qs = np.ascontiguousarray(np.c_[s0f, Q[:, 4:]])          # (2n, 1 + k)
+
+    def similarity_to(self, S: np.ndarray) -> tuple[complex, complex]:
+        """The least-squares similarity s0 -> S (n, 2) finite, as complex (m, t): ``z -> m z +
+        t`` (the fitter's ``_procrustes(s0, S)``, in a few products)."""
+        zd = np.ascontiguousarray(S, dtype=np.float64).view(np.complex128).ravel()
+        m = complex(np.vdot(self._s0c, zd)) / self._s0c_norm
+        return m, complex(zd.mean()) - m * self._s0_mean
 
     # --- per-iteration algebra ------------------------------------------------------------------
     def template_gradient(self, lam: np.ndarray) -> np.ndarray:
@@ -376,11 +401,10 @@ class FitLevel:
         precomputed quadratic forms, or from ``grad`` (n_pix, C, 2) when they were too big."""
         nq, m = self.n_params, self.n_appearance
         if self.K2 is not None:
-            lt = np.r_[1.0, lam].astype(np.float32)
-            upper = vm(lt[self._ij[0]] * lt[self._ij[1]], self.K2)
-            H = np.empty((nq, nq))
-            H[self._ab] = upper
-            H.T[self._ab] = upper
+            lt = np.empty(m + 1, np.float32)
+            lt[0], lt[1:] = 1.0, lam
+            upper = vm(np.multiply.outer(lt, lt).ravel().take(self._ij_flat), self.K2)
+            H = upper.take(self._ab_full).astype(np.float64)   # symmetric fill, one gather
             return H, vm(lt, self.L).reshape(m, nq).astype(np.float64)
         SD = np.einsum("pcd,pdk->pck", grad, self.J).reshape(-1, nq)
         return (SD.T @ SD).astype(np.float64), (self.A @ SD).astype(np.float64)

@@ -61,6 +61,8 @@ parameters); ``dc`` the increment (dq, dp); ``lam`` M&B's lambda; ``e0`` the err
 """
 from __future__ import annotations
 
+import cmath
+import math
 from dataclasses import dataclass, field
 
 import cv2
@@ -298,11 +300,17 @@ class AAMFitter:
         # crop the image around the start (a face width each side) and convert it once
         img = np.asarray(image)
         H, W = img.shape[:2]
-        finite = S[np.isfinite(S).all(axis=1)]
-        lo, hi = (finite.min(0), finite.max(0)) if len(finite) else (np.zeros(2), np.zeros(2))
-        size = float(np.max(hi - lo)) if len(finite) else 0.0
-        x0, y0 = (int(np.clip(np.floor(v - size), 0, lim)) for v, lim in zip(lo, (W, H)))
-        x1, y1 = (int(np.clip(np.ceil(v + size) + 1, 0, lim)) for v, lim in zip(hi, (W, H)))
+        all_finite = bool(np.isfinite(S).all())
+        finite = S if all_finite else S[np.isfinite(S).all(axis=1)]
+        if len(finite):
+            (lx, ly), (hx, hy) = finite.min(0).tolist(), finite.max(0).tolist()
+            size = max(hx - lx, hy - ly)
+        else:
+            lx = ly = hx = hy = size = 0.0
+        x0 = int(min(max(math.floor(lx - size), 0), W))
+        y0 = int(min(max(math.floor(ly - size), 0), H))
+        x1 = int(min(max(math.ceil(hx + size) + 1, 0), W))
+        y1 = int(min(max(math.ceil(hy + size) + 1, 0), H))
         if x1 - x0 < 2 or y1 - y0 < 2:
             x0, y0, x1, y1 = 0, 0, max(W, 2), max(H, 2)
         feats = [_features(img[y0:y1, x0:x1], self.greyscale)]
@@ -314,9 +322,8 @@ class AAMFitter:
         for k in range(self.n_levels - 1, -1, -1):
             lev = self.levels[k]
             # image reduction for this level: face scale / reference scale ~ 1
-            M0, _ = _procrustes(lev.s0, S) if np.isfinite(S).all() else (np.eye(2), None)
-            ratio = float(np.sqrt(abs(np.linalg.det(M0))))
-            d = int(np.clip(np.round(np.log2(max(ratio, 1e-6))), 0, 8))
+            ratio = abs(lev.similarity_to(S)[0]) if np.isfinite(S).all() else 1.0
+            d = min(max(round(math.log2(max(ratio, 1e-6))), 0), 8)
             while len(feats) <= d:
                 f = feats[-1]
                 h2, w2 = f.shape[0] // 2, f.shape[1] // 2
@@ -344,8 +351,13 @@ class AAMFitter:
         else:
             errors.append(float("nan"))
         M, t, c, _ = state
-        pose = Similarity.from_matrix(np.c_[M * z, t * z + 0.5 * z - 0.5 + origin]).compose(
-            lev.frame_from_model)
+        # image similarity N (level pixels -> image) after the level's frame_from_model
+        mN = complex(M[0, 0], M[1, 0]) * z
+        tN = complex(t[0], t[1]) * z + complex(0.5 * z - 0.5 + x0, 0.5 * z - 0.5 + y0)
+        f = lev.frame_from_model
+        mf = mN * cmath.rect(f.scale, f.rotation)
+        tf = mN * complex(f.tx, f.ty) + tN
+        pose = Similarity(abs(mf), cmath.phase(mf), tf.real, tf.imag)
         p = np.zeros(self.model.shape.n_modes)
         p[: lev.model_p_from_c.shape[0]] = lev.model_p_from_c @ c
         landmarks = S.copy()
@@ -448,26 +460,30 @@ class AAMFitter:
         lambda`` (no template image is formed)."""
         if not np.isfinite(S).all():
             return (np.eye(2), np.zeros(2), np.zeros(lev.n_shape), S), 0, False, True
-        M, t = _procrustes(lev.s0, S)
-        m, tz = complex(M[0, 0], M[1, 0]), complex(t[0], t[1])
+        m, tz = lev.similarity_to(S)
         scale0 = abs(m)
         lim = None if _CLAMP_SD is None else _CLAMP_SD * lev.shape_sd
-        M, t, c = self._project(lev, S, M, t, lev.Q.T, lev.Q_unit)
+        M, t, c = self._project(lev, S, _mat(m), _vec(tz), lev.Q.T, lev.Q_unit)
         m, tz = complex(M[0, 0], M[1, 0]), complex(t[0], t[1])
         if lim is not None:
             c = np.minimum(np.maximum(c, -lim), lim)
-        Qs, s0z = lev.Q_shape, lev.s0z
-        S = ((s0z + (Qs @ c).view(np.complex128)) * m + tz).view(np.float64).reshape(-1, 2)
         sample, A0, n_pix, nq = lev.sampler.sample, lev.A0, lev.n_pixels, lev.n_params
+        B = 2 * nq * nq
+        caug = np.empty(len(c) + 1)          # (1, c): the state; c is a view of it
+        caug[0] = 1.0
+        caug[1:] = c
+        c = caug[1:]
+        s0_Qs = lev.s0_Qs
+        S = ((s0_Qs @ caug).view(np.complex128) * m + tz).view(np.float64).reshape(-1, 2)
         algo = self.algorithm
         po = algo == "project-out"
-        RA, A = lev.RA, lev.A
-        TT, Qt_s0, Qt_is0, Qt_iQs = lev.TT, lev.Qt_s0, lev.Qt_is0, lev.Qt_iQs
-        sim, sim_Gu, shape_Gu = lev.sim_from_c, lev.sim_Gu.tolist(), lev.shape_Gu
-        caug = np.empty(len(c) + 1)
-        caug[0] = 1.0
+        RA, A, TTB, sim2 = lev.RA, lev.A, lev.TTB, lev.sim2
+        Zc = np.empty((5, len(c)))           # c = (Re w, Im w, Re wt, Im wt, 1) @ Zc
+        Zc[2:] = lev.shape_Gu.T
+        (u00, u01, u02), (u10, u11, u12), (u20, u21, u22), (u30, u31, u32) = \
+            lev.sim_Gu.tolist()
         lam = None
-        dot, sqrt = np.dot, np.sqrt
+        dot, sqrt, array = np.dot, np.sqrt, np.array
         for it in range(1, cap + 1):
             e0 = sample(img, S)
             e0 -= A0
@@ -491,40 +507,39 @@ class AAMFitter:
                     lam = lam + (b_l - Cm @ dc)
                 else:
                     dc = np.linalg.solve(H, sd_e0 - Cm.T @ lam)
-            # composition (N o W) o (N o W)(dc)^-1 and projection, in the reference frame
-            caug[1:] = c
-            T2 = (caug @ TT).reshape(2, nq, nq) @ dc
-            qy = Qt_s0 - T2[0]
-            qy[4:] += c
-            qiy = Qt_is0 + Qt_iQs @ c - T2[1]
-            (a0, a1, a2, a3), (b0, b1, b2, b3) = (sim @ qy[:4]).tolist(), (sim @ qiy[:4]).tolist()
+            # composition (N o W) o (N o W)(dc)^-1 and projection, in the reference frame:
+            # z = (Q^T y, Q^T i y) of the composed reference shape y (FitLevel)
+            X = caug @ TTB
+            z = X[B:] - X[:B].reshape(2 * nq, nq) @ dc
+            a0, a1, a2, a3, b0, b1, b2, b3 = (sim2 @ z).tolist()
             m1, t1 = 1.0 + 0j, 0j
             for _ in range(4):
                 w = 1.0 / m1
                 wt = w * t1
                 wr, wi, vr, vi = w.real, w.imag, wt.real, wt.imag
-                al = wr * a0 + wi * b0 + vr * sim_Gu[0][0] + vi * sim_Gu[0][1] + sim_Gu[0][2]
-                be = wr * a1 + wi * b1 + vr * sim_Gu[1][0] + vi * sim_Gu[1][1] + sim_Gu[1][2]
-                tx = wr * a2 + wi * b2 + vr * sim_Gu[2][0] + vi * sim_Gu[2][1] + sim_Gu[2][2]
-                ty = wr * a3 + wi * b3 + vr * sim_Gu[3][0] + vi * sim_Gu[3][1] + sim_Gu[3][2]
+                al = wr * a0 + wi * b0 + vr * u00 + vi * u01 + u02
+                be = wr * a1 + wi * b1 + vr * u10 + vi * u11 + u12
+                tx = wr * a2 + wi * b2 + vr * u20 + vi * u21 + u22
+                ty = wr * a3 + wi * b3 + vr * u30 + vi * u31 + u32
                 t1 += m1 * complex(tx, ty)
                 m1 *= complex(1.0 + al, be)
                 if max(abs(al), abs(be)) < 1e-10 and max(abs(tx), abs(ty)) < 1e-8:
                     break
-            c = qy[4:] * wr + qiy[4:] * wi + shape_Gu @ (vr, vi, 1.0)
+            Zc[:2] = z.reshape(2, nq)[:, 4:]
+            dot(array((wr, wi, vr, vi, 1.0)), Zc, out=c)
             tz, m = tz + m * t1, m * m1
             if lim is not None:
                 np.minimum(np.maximum(c, -lim, out=c), lim, out=c)
-            S_next = ((s0z + (Qs @ c).view(np.complex128)) * m + tz).view(np.float64
-                                                                         ).reshape(-1, 2)
+            S_next = ((s0_Qs @ caug).view(np.complex128) * m + tz).view(np.float64
+                                                                        ).reshape(-1, 2)
             move = float(np.abs(S_next - S).max())               # NaN if S_next is not finite
             scale = abs(m)
             if not move < np.inf or not 0.2 * scale0 < scale < 5.0 * scale0:
-                return (_mat(m), _vec(tz), c, S), it, False, True
+                return (_mat(m), _vec(tz), c.copy(), S), it, False, True
             S = S_next
             if move < eps:
-                return (_mat(m), _vec(tz), c, S), it, True, False
-        return (_mat(m), _vec(tz), c, S), cap, False, False
+                return (_mat(m), _vec(tz), c.copy(), S), it, True, False
+        return (_mat(m), _vec(tz), c.copy(), S), cap, False, False
 
     def _fit_level_general(self, lev: FitLevel, img: np.ndarray, S: np.ndarray, fixed,
                            cap: int, eps: float, errors: list[float]):
