@@ -85,7 +85,7 @@ def test_textgrid_transcript_and_junk_side_by_side(tmp_path, folder):
     with Project.create(tmp_path / "p") as p:
         report = import_recordings(p, list(recs.values()), workers=1)
         by = {r.name: r for r in report.results}
-        assert by["notes"].error.startswith(f"cannot add video {junk}") and not by["notes"].added
+        assert by["notes"].error == "notes.mp4: not a video file PyAV/FFmpeg can read: invalid data" and not by["notes"].added
         assert by["lgaz8p"].aligned and p.get_alignment("lgaz8p").phones[1].phone == "AA"
         al = p.get_alignment("pbio5s")
         assert by["pbio5s"].aligned and [w.word for w in al.words] == text.split()
@@ -98,7 +98,7 @@ def test_cli_import_dry_run_media_rename_and_remove(tmp_path, folder, capsys):
     assert not (tmp_path / "p").exists()
     assert cli_main(["import", str(tmp_path / "p"), str(folder / "bbaf3s.mpg"), "-q",
                      "--talker", "s1"]) == 0
-    assert "1 of 1 recordings added, 1 with phone alignments" in capsys.readouterr().out
+    assert "imported 1 of 1 recordings (1 with phone alignments)" in capsys.readouterr().out
     assert cli_main(["media", str(tmp_path / "p"), "--rename", "bbaf3s", "first"]) == 0
     with Project.open(tmp_path / "p") as p:
         p.set_landmarks("first", 3, np.zeros((68, 2)), provenance="manual", scheme="ibug68")

@@ -32,13 +32,13 @@ def test_import_dialog_lists_plans_imports_and_media_can_go(qtbot, tmp_path, ope
             for i in range(3)}
     assert rows["bbaf3s"][2].startswith("mp2 44100")              # its audio
     assert "aligned within the word times of bbaf3s.align" in rows["bbaf3s"][4]
-    assert rows["readme"][4].startswith("refused: not a readable video") and rows["readme"][2] == "-"
+    assert rows["readme"][4].startswith("refused: not a video file PyAV/FFmpeg can read") and rows["readme"][2] == "-"
     assert dlg.import_button.isEnabled()
     with qtbot.waitSignal(dlg.imported, timeout=60000) as sig:
         qtbot.mouseClick(dlg.import_button, QtCore.Qt.MouseButton.LeftButton)
     report = sig.args[0]
     assert sum(r.added for r in report.results) == 2 and len(report.failed) == 1
-    assert "Failed: readme" in dlg.summary.text()
+    assert "Not imported: readme" in dlg.summary.text()
     s = win.session
     assert [m.name for m in s.project.media()] == ["bbaf3s", "bbal7s"]
     assert {m.attributes["source"] for m in s.project.media()} == {"s1"}

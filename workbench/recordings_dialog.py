@@ -3,7 +3,9 @@
 The dialog lists what it found (:func:`core.store.find_recordings`, each video probed for its
 audio in the background) with what will happen to each, and imports on Import
 (:func:`core.store.import_recordings`, in a :class:`workbench.jobs.Job` on its own project
-connection, with progress and Cancel). Failures are listed by name; the others are imported.
+connection, with progress and Cancel). A recording whose video or speech file cannot be used is
+listed as not imported, with why, before anything changes (or imported without speech, as the
+user chooses); the summary's counts are what happened.
 """
 from __future__ import annotations
 
@@ -27,6 +29,7 @@ def _scan(paths, transcripts):
     def run(progress, cancel):
         from core.media import VideoError, probe
         from core.store import find_recordings
+        from core.store.recordings import speech_problem, video_error_text
 
         recs = find_recordings(paths, transcripts)
         rows = []
@@ -37,10 +40,11 @@ def _scan(paths, transcripts):
             try:
                 info = probe(r.video)
                 audio = f"{info.audio_codec} {info.audio_rate} Hz" if info.has_audio else "none"
-                plan = r.plan
+                plan, problem = r.plan, speech_problem(r, info)
             except VideoError as exc:
-                audio, plan = "-", f"refused: {str(exc).replace(str(r.video) + ': ', '')}"
-            rows.append((r, audio, plan))
+                text = video_error_text(exc, r.video).replace(f"{r.video.name}: ", "", 1)
+                audio, plan, problem = "-", f"refused: {text}", ""
+            rows.append((r, audio, plan, problem))
         progress(1.0, f"{len(rows)} recordings")
         return rows
     return run
@@ -69,16 +73,26 @@ class ImportRecordingsDialog(QtWidgets.QDialog):
         self.files_button = QtWidgets.QPushButton("Add files...")
         self.folder_button = QtWidgets.QPushButton("Add folder...")
         self.transcripts_button = QtWidgets.QPushButton("Transcripts folder...")
+        self.without_speech = QtWidgets.QCheckBox("Import without speech when the alignment "
+                                                  "fails")
+        self.without_speech.setToolTip(
+            "A recording whose alignment or transcript cannot be used (unreadable, longer than "
+            "its video, no path found) is not imported; checked, it is imported without "
+            "speech (it can be annotated and tracked, not used for synthesis)")
+        self.without_speech.toggled.connect(lambda _on: self._show(self._rows))
+        self._rows: list = []
         self.talker = QtWidgets.QLineEdit()
         self.talker.setPlaceholderText("talker (default: the folder's name)")
         for w in (self.files_button, self.folder_button, self.transcripts_button):
             row.addWidget(w)
         row.addWidget(QtWidgets.QLabel("Talker:"))
         row.addWidget(self.talker, 1)
+        row.addWidget(self.without_speech)
         lay.addLayout(row)
         self.table = QtWidgets.QTableWidget(0, len(COLUMNS))
         self.table.setHorizontalHeaderLabels(COLUMNS)
         self.table.horizontalHeader().setStretchLastSection(True)
+        self.table.horizontalHeader().setMinimumSectionSize(60)
         self.table.setWordWrap(False)
         self.table.setEditTriggers(QtWidgets.QAbstractItemView.EditTrigger.NoEditTriggers)
         lay.addWidget(self.table, 1)
@@ -147,9 +161,14 @@ class ImportRecordingsDialog(QtWidgets.QDialog):
         return self.job_bar.run(job)
 
     def _show(self, rows) -> None:
-        self.recordings = [r for r, _, _ in rows]
+        self._rows = rows
+        self.recordings = [r for r, _, _, _ in rows]
         self.table.setRowCount(len(rows))
-        for i, (r, audio, plan) in enumerate(rows):
+        keep = self.without_speech.isChecked()
+        for i, (r, audio, plan, problem) in enumerate(rows):
+            if problem:
+                plan = (f"imported without speech: {problem}" if keep
+                        else f"not imported: {problem}")
             cells = (r.name, r.video.name, audio, r.speech.name if r.speech else "-", plan)
             for j, text in enumerate(cells):
                 self.table.setItem(i, j, QtWidgets.QTableWidgetItem(text))
@@ -168,6 +187,7 @@ class ImportRecordingsDialog(QtWidgets.QDialog):
             return None
         project, recs = self.session.project, list(self.recordings)
         talker = self.talker.text().strip() or None
+        without_speech = self.without_speech.isChecked()
 
         def run(progress, cancel):
             from core.store import import_recordings
@@ -175,7 +195,7 @@ class ImportRecordingsDialog(QtWidgets.QDialog):
             own = project.reopen()  # SQLite connections stay in their thread
             try:
                 return import_recordings(own, recs, talker=talker, progress=progress,
-                                         cancel=cancel)
+                                         cancel=cancel, without_speech=without_speech)
             finally:
                 own.close()
 
@@ -188,9 +208,10 @@ class ImportRecordingsDialog(QtWidgets.QDialog):
         return self.job_bar.run(job)
 
     def _done(self, report) -> None:
-        d = report.to_dict()
-        lines = [f"Imported {d['added']} of {d['recordings']} recordings, {d['aligned']} with "
-                 f"phone alignments, in {d['seconds']:.1f} s."]
-        lines += [f"Failed: {r.name}: {r.error}" for r in report.failed]
+        text = report.summary()
+        lines = [f"{text[0].upper()}{text[1:]}, in {report.seconds:.1f} s."]
+        lines += [f"Not imported: {r.name}: {r.error}" for r in report.failed]
+        lines += [f"Without speech: {r.name}: {r.note.split(': ', 1)[-1]}"
+                  for r in report.results if r.without_speech]
         self.summary.setText("\n".join(lines))
         self.imported.emit(report)

@@ -17,10 +17,12 @@ beside it or in ``transcripts`` and what will be done with it:
 (none)             the video alone
 =================  =========================================================================
 
-:func:`import_recordings` adds each video as a media (``source`` attribute: the talker), then
-aligns what needs the audio in worker processes (pocketsphinx per process) and stores each
-alignment as it arrives. A recording that cannot be added or aligned is reported by name and the
-others go on; nothing half-done is stored for it.
+:func:`import_recordings` probes each video and checks its speech file, aligns what needs the
+audio in worker processes (pocketsphinx per process) and adds each video as a media (``source``
+attribute: the talker) with its alignment, in one transaction, as it arrives. A recording that
+cannot be added or aligned (an unreadable video, a garbage alignment, an alignment longer than
+its video by more than :data:`LENGTH_SLACK_FRAMES` frames) is reported by name and *not
+imported* (``without_speech``: imported without an alignment, and said so); the others go on.
 """
 from __future__ import annotations
 
@@ -38,7 +40,8 @@ from core.store.records import StoreError
 from core.store.splits import DEFAULT_HELD_OUT, assign_split
 
 __all__ = ["Recording", "RecordingResult", "ImportReport", "find_recordings",
-           "import_recordings", "VIDEO_SUFFIXES", "SPEECH_SUFFIXES"]
+           "import_recordings", "check_length", "video_error_text", "speech_problem", "VIDEO_SUFFIXES",
+           "SPEECH_SUFFIXES", "LENGTH_SLACK_FRAMES"]
 
 VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov", ".mpg", ".mpeg", ".avi", ".mkv", ".webm", ".ts",
                   ".mts", ".m2ts", ".wmv", ".flv", ".3gp", ".ogv", ".dv", ".vob")
@@ -70,7 +73,9 @@ class Recording:
 @dataclass
 class RecordingResult:
     """What happened to one recording: ``added`` as media, ``aligned`` (phones stored) and
-    how (``alignment``), or ``error`` (one line naming the file)."""
+    how (``alignment``), or ``error`` (one line naming the file: the recording was *not*
+    imported). ``without_speech``: imported without its alignment, which failed (``note``
+    says why), because the import was asked to keep such recordings."""
 
     name: str
     video: str
@@ -80,11 +85,13 @@ class RecordingResult:
     frames: int = 0
     error: str = ""
     note: str = ""
+    without_speech: bool = False
 
 
 @dataclass
 class ImportReport:
-    """Every recording's result, and the totals (``seconds``: wall time)."""
+    """Every recording's result, and the totals (``seconds``: wall time). Every recording is
+    either ``added`` or ``failed``, never both."""
 
     results: list[RecordingResult] = field(default_factory=list)
     seconds: float = 0.0
@@ -100,9 +107,55 @@ class ImportReport:
         return {"recordings": len(self.results),
                 "added": sum(r.added for r in self.results),
                 "aligned": sum(r.aligned for r in self.results),
+                "without_speech": sum(r.without_speech for r in self.results),
                 "failed": len(self.failed), "seconds": round(self.seconds, 2),
                 "workers": self.workers, "talker": self.talker, "held_out": self.held_out,
                 "results": [asdict(r) for r in self.results]}
+
+    def summary(self) -> str:
+        """One line: how many were imported, with and without speech, and how many not."""
+        d = self.to_dict()
+        ws = f", {d['without_speech']} without speech" if d["without_speech"] else ""
+        failed = f"; {d['failed']} not imported" if d["failed"] else ""
+        return (f"imported {d['added']} of {d['recordings']} recordings ({d['aligned']} with "
+                f"phone alignments{ws}){failed}")
+
+
+def video_error_text(exc: BaseException, video: Path) -> str:
+    """FFmpeg's error about ``video`` in words, naming the file: "bad.mp4: not a video file
+    PyAV/FFmpeg can read: invalid data" instead of "[Errno 1094995529] Invalid data found
+    when processing input: '/path/bad.mp4'"."""
+    import re
+
+    text = str(exc)
+    for known, words in (("Invalid data found", "not a video file PyAV/FFmpeg can read: "
+                                                "invalid data"),
+                         ("No such file", "no such file"),
+                         ("Permission denied", "permission denied (cannot read it)"),
+                         ("End of file", "not a video file PyAV/FFmpeg can read: it ends "
+                                         "before its first frame")):
+        if known in text:
+            return f"{video.name}: {words}"
+    text = text.replace(f"{video}: ", "").replace(str(video), video.name)
+    text = re.sub(r"\[Errno -?\d+\]\s*", "", text)
+    return f"{video.name}: {text}"
+
+
+#: An alignment may run past the end of its video by this many frames (rounding, a final
+#: silence); by more, the video is probably truncated and the recording is refused.
+LENGTH_SLACK_FRAMES = 2
+
+
+def check_length(end_s: float, info, speech: Path, video: Path) -> None:
+    """:class:`StoreError` naming both lengths if an alignment ending at ``end_s`` seconds is
+    longer than its video (``info``: :class:`core.media.VideoInfo`) by more than
+    :data:`LENGTH_SLACK_FRAMES` frames."""
+    fps = float(info.fps or 25.0)
+    video_s = info.n_frames / fps
+    if end_s > video_s + LENGTH_SLACK_FRAMES / fps + 1e-6:
+        raise StoreError(f"{speech.name} runs to {end_s:.2f} s but {video.name} is "
+                         f"{video_s:.2f} s long ({info.n_frames} frames at {fps:g} fps): "
+                         "is the video truncated?")
 
 
 def _speech_files(dirs: Sequence[Path]) -> dict[str, dict[str, Path]]:
@@ -171,11 +224,23 @@ def _align_job(video: str, speech: str, kind: str):
         return None, "", "", str(exc) or type(exc).__name__
 
 
+def _transcript(speech) -> str:
+    """A transcript's words (digits as words); :class:`StoreError` for a binary file."""
+    from core.speech.lexicon import DIGIT_WORDS
+
+    data = Path(speech).read_bytes()
+    if b"\0" in data:
+        raise StoreError(f"{Path(speech).name}: binary data (NUL bytes), not a text transcript")
+    text = data.decode("utf-8", errors="replace")
+    if not text.split():
+        raise StoreError(f"{Path(speech).name}: the transcript is empty")
+    return " ".join(DIGIT_WORDS.get(w, w) for w in text.split())
+
+
 def _align(video: str, speech: str, kind: str):
     from core.media.video import read_audio
     from core.speech.alignment_files import read_grid_align
     from core.speech.forced_align import align
-    from core.speech.lexicon import DIGIT_WORDS
 
     samples, rate = read_audio(video)
     if kind == "words":
@@ -186,9 +251,7 @@ def _align(video: str, speech: str, kind: str):
         note = (f"{r.fallback_runs} of {r.runs} word runs split evenly (pocketsphinx found no "
                 f"path): {' '.join(r.fallback_words)}") if r.fallback_runs else ""
         return r.alignment, "forced alignment within the word spans", note
-    text = Path(speech).read_text(encoding="utf-8", errors="replace")
-    text = " ".join(DIGIT_WORDS.get(w, w) for w in text.split())
-    return align(samples, text, rate=rate), "pocketsphinx forced alignment", ""
+    return align(samples, _transcript(speech), rate=rate), "pocketsphinx forced alignment", ""
 
 
 def _read_phones(speech: Path):
@@ -197,58 +260,150 @@ def _read_phones(speech: Path):
     return read_alignment(speech)
 
 
+def _precheck(rec: Recording, info) -> tuple:
+    """What can be known of a recording's speech before aligning it: (phones alignment or
+    None, end seconds or None); :class:`StoreError` / ``ValueError`` if it is unusable."""
+    from core.speech.alignment_files import read_grid_align
+
+    if rec.kind == "phones":
+        phones = _read_phones(rec.speech)
+        check_length(phones.duration, info, rec.speech, rec.video)
+        return phones, phones.duration
+    end = None
+    if rec.kind == "words":
+        _words, end = read_grid_align(rec.speech)
+        check_length(end, info, rec.speech, rec.video)
+    else:
+        _transcript(rec.speech)
+    if not info.has_audio:
+        raise StoreError(f"{rec.video.name} has no audio stream to align "
+                         f"{rec.speech.name} to")
+    return None, end
+
+
+def speech_problem(rec: Recording, info) -> str:
+    """Why a recording's speech file cannot be used, as far as it is known before aligning
+    (unreadable, binary, longer than the video ``info``, no audio), or "" (the import dialog
+    shows it before anything changes)."""
+    if rec.kind == "none":
+        return ""
+    try:
+        _precheck(rec, info)
+    except (StoreError, ValueError, OSError) as exc:
+        return str(exc)
+    return ""
+
+
 def import_recordings(project, recordings: Sequence[Recording], *, talker: str | None = None,
                       workers: int | None = None, held_out: float = DEFAULT_HELD_OUT,
-                      progress: ProgressFn | None = None,
+                      without_speech: bool = False, progress: ProgressFn | None = None,
                       cancel: CancelFn | None = None) -> ImportReport:
     """Add ``recordings`` to ``project`` (a :class:`core.store.Project`) and store their
     alignments; see the module docstring. ``talker``: the ``source`` of every media (default:
     the name of the folder the recordings are in: one person per folder). ``workers``:
     alignment processes (default: the cores, at most the recordings to align). ``held_out``:
     the share of the talker's sentences held out for evaluation (:func:`assign_split`, seed 0;
-    recordings that already have a split keep it). Cancelling stops after the recording in
-    hand; what was stored stays."""
+    recordings that already have a split keep it). A recording whose alignment or transcript
+    cannot be read or aligned, or whose alignment is longer than its video, is not imported
+    (``without_speech``: imported without an alignment, and said so). A media and its
+    alignment are stored in one transaction, so nothing half-done is left. Cancelling stops
+    after the recording in hand; what was stored stays."""
+    from core.media.video import VideoError, probe
+
     t0 = time.perf_counter()
     rep = Reporter(progress, cancel)
     report = ImportReport()
     if talker is None and recordings:  # one person per folder of recordings
         talker = Path(os.path.commonpath([str(r.video.parent) for r in recordings])).name
     existing = {m.name for m in project.media()}
-    todo: list[tuple[Recording, RecordingResult]] = []
-    n = max(len(recordings), 1)
+    attributes = {"source": talker, "recording": True}
+    todo: list[tuple[Recording, RecordingResult, object]] = []
+
+    order = {id(r): k for k, r in enumerate(recordings)}
+    ready: dict[int, tuple] = {}
+    next_k = [0]
+
+    def store(rec, res, info, alignment=None, how="", why=""):
+        """Store in the order of ``recordings`` (media ids as listed): each recording as
+        soon as every earlier one is resolved."""
+        ready[order[id(rec)]] = (rec, res, info, alignment, how, why)
+        while next_k[0] in ready:
+            _store(*ready.pop(next_k[0]))
+            next_k[0] += 1
+
+    def resolved(rec):
+        store(rec, None, None, why=None)
+
+    def _store(rec, res, info, alignment=None, how="", why=""):
+        """Add the media (with its alignment) in one transaction, or say why not."""
+        if res is None:                     # resolved without anything to store
+            return
+        if why and not without_speech:
+            res.error = why
+            return
+        try:
+            with project._tx():
+                m = project.add_media_record(
+                    rec.name, kind="video", path=rec.video, n_frames=info.n_frames,
+                    fps=info.fps, width=info.width, height=info.height, attributes=attributes)
+                if alignment is not None:
+                    project.set_alignment(m.id, alignment, rec.speech.name)
+        except StoreError as exc:
+            res.error = str(exc).replace(f"{project.directory}: ", "", 1)
+            return
+        existing.add(rec.name)
+        res.added = True
+        if alignment is not None:
+            res.aligned, res.alignment = True, how
+        elif why:
+            res.without_speech, res.note = True, f"imported without speech: {why}"
+
+    n, names = max(len(recordings), 1), set()
     for k, rec in enumerate(recordings):
         rep.step(0.3 * k / n, f"adding {rec.video.name}")
         res = RecordingResult(rec.name, str(rec.video))
         report.results.append(res)
-        if rec.name in existing:
+        if rec.name in existing or rec.name in names:
             res.error = f"{rec.video}: a media named {rec.name!r} is already in the project"
+            resolved(rec)
+            continue
+        names.add(rec.name)
+        try:
+            info = probe(rec.video)
+        except VideoError as exc:
+            res.error = video_error_text(exc, rec.video)
+            resolved(rec)
+            continue
+        res.frames = info.n_frames
+        if info.n_frames == 0:
+            res.error = f"{rec.video.name}: no video frames could be read"
+            resolved(rec)
+            continue
+        if rec.kind == "none":
+            store(rec, res, info)
             continue
         try:
-            phones = _read_phones(rec.speech) if rec.kind == "phones" else None
-            m = project.add_video(rec.video, rec.name,
-                                  attributes={"source": talker, "recording": True})
+            phones, _end = _precheck(rec, info)
         except (StoreError, ValueError, OSError) as exc:  # format errors are ValueErrors
-            res.error = str(exc).replace(f"{project.directory}: ", "", 1)
+            store(rec, res, info, why=str(exc))
             continue
-        existing.add(rec.name)
-        res.added, res.frames = True, m.n_frames
         if phones is not None:
-            project.set_alignment(m.id, phones, rec.speech.name)
-            res.aligned, res.alignment = True, f"read from {rec.speech.name}"
-        elif rec.kind in ("words", "transcript"):
-            todo.append((rec, res))
+            store(rec, res, info, phones, f"read from {rec.speech.name}")
+        else:
+            todo.append((rec, res, info))
     report.workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
     done = 0
     if todo:
         ctx = multiprocessing.get_context("spawn")  # no fork under Qt or threads
         pending = list(todo)
         for _ in range(3):  # a crashed worker breaks the pool: the rest go again
-            pending = _run_pool(project, pending, ctx, report.workers, rep, done, len(todo))
+            pending = _run_pool(pending, ctx, report.workers, rep, done, len(todo), store)
             done = len(todo) - len(pending)
             if not pending:
                 break
-        for rec, res in pending:
-            res.error = f"{rec.speech}: the aligner crashed on it ({rec.video.name})"
+        for rec, res, info in pending:
+            store(rec, res, info, why=f"{rec.speech.name}: the aligner crashed on it "
+                                      f"({rec.video.name})")
     report.talker = talker or ""
     if talker and any(r.added for r in report.results):
         report.held_out = list(assign_split(project, talker, held_out).test)
@@ -256,29 +411,34 @@ def import_recordings(project, recordings: Sequence[Recording], *, talker: str |
     return report
 
 
-def _run_pool(project, jobs, ctx, workers: int, rep: Reporter, done: int, total: int):
-    """Align ``jobs`` in a process pool, storing each result as it arrives; returns the jobs
-    lost to a crashed worker (to run again)."""
+def _run_pool(jobs, ctx, workers: int, rep: Reporter, done: int, total: int, store):
+    """Align ``jobs`` in a process pool, storing each result as it arrives (``store``);
+    returns the jobs lost to a crashed worker (to run again)."""
     lost = []
     pool = ProcessPoolExecutor(workers, mp_context=ctx)
     try:
-        futures = {pool.submit(_align_job, str(r.video), str(r.speech), r.kind): (r, res)
-                   for r, res in jobs}
+        futures = {pool.submit(_align_job, str(r.video), str(r.speech), r.kind): (r, res, info)
+                   for r, res, info in jobs}
         for fut in as_completed(futures):
-            rec, res = futures[fut]
+            rec, res, info = futures[fut]
             try:
                 alignment, how, note, error = fut.result()
             except BrokenProcessPool:
-                lost.append((rec, res))
+                lost.append((rec, res, info))
                 continue
             done += 1
+            if not error:
+                try:
+                    check_length(alignment.duration, info, rec.speech, rec.video)
+                except StoreError as exc:
+                    error = str(exc)
             if error:
-                res.error = f"{rec.speech}: cannot align it to {rec.video.name} ({error})"
+                store(rec, res, info, why=f"{rec.speech.name}: cannot align it to "
+                                          f"{rec.video.name} ({error})")
             else:
-                project.set_alignment(rec.name, alignment, rec.speech.name)
-                res.aligned, res.alignment, res.note = True, how, note
+                store(rec, res, info, alignment, how)
+                res.note = note
             rep.step(0.3 + 0.7 * done / total, f"aligned {done}/{total}: {rec.name}")
     finally:  # on Cancelled: the pending ones are dropped, the running ones finish
         pool.shutdown(wait=True, cancel_futures=True)
     return lost
-

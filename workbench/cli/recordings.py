@@ -24,6 +24,10 @@ def add_import(sub) -> None:
                          "for training or the codebook (default 0.10; recordings already "
                          "split keep theirs; change it with workbench split --reset)")
     im.add_argument("--workers", type=int, help="alignment processes (default: the cores)")
+    im.add_argument("--without-speech", action="store_true",
+                    help="import a recording whose alignment or transcript fails (unreadable, "
+                         "longer than the video, no path found) without speech, instead of "
+                         "not importing it")
     im.add_argument("--dry-run", action="store_true",
                     help="list what would be imported and how, change nothing")
     im.add_argument("--json", action="store_true")
@@ -53,19 +57,22 @@ def cmd_import(args) -> int:
     with project:
         report = import_recordings(project, recordings, talker=args.talker,
                                    workers=args.workers, held_out=args.held_out,
+                                   without_speech=args.without_speech,
                                    progress=progress_bar(args))
     out = report.to_dict()
     if args.json:
         print(json.dumps(out, indent=1))
     else:
-        print(f"{d}: {out['added']} of {out['recordings']} recordings added, {out['aligned']} "
-              f"with phone alignments, in {out['seconds']:.1f} s ({out['workers']} workers)")
+        print(f"{d}: {report.summary()}, in {out['seconds']:.1f} s ({out['workers']} "
+              "workers)")
         if out["held_out"]:
             print(f"held out for evaluation (talker {out['talker']}): {len(out['held_out'])} "
                   f"sentences: {' '.join(out['held_out'])}")
         for r in report.results:
             if r.error:
-                print(f"  failed: {r.name}: {r.error}")
+                print(f"  not imported: {r.name}: {r.error}")
+            elif r.without_speech:
+                print(f"  without speech: {r.name}: {r.note.split(': ', 1)[-1]}")
             elif r.note:
                 print(f"  note: {r.name}: {r.note}")
     return 1 if report.failed else 0
