@@ -179,13 +179,20 @@ class TrackResult:
 class _Fit:
     landmarks: np.ndarray
     p: np.ndarray
-    q: np.ndarray
+    result: FitResult          # its ``q`` is read only for the fits kept (it costs ~0.2 ms)
     error: float
     d2: float
     jump: float
     bits: int
     converged: bool
     annotated: bool = False
+    q: np.ndarray | None = None
+
+    def keep(self) -> "_Fit":
+        """The frame's kept fit: its appearance parameters read now, the image let go."""
+        if self.result is not None:
+            self.q, self.result = self.result.q, None
+        return self
 
 
 class Tracker:
@@ -232,7 +239,7 @@ class Tracker:
         jump = float(np.linalg.norm(S - prev, axis=1).mean()) if prev is not None and ok \
             else float("nan")
         bits = self._now.check(err, d2, jump if check_jump else float("nan"))
-        return _Fit(S, r.p, r.q, err, d2, jump, bits, bool(r.converged))
+        return _Fit(S, r.p, r, err, d2, jump, bits, bool(r.converged))
 
     def _accept(self, f: _Fit) -> None:
         """Note an accepted frame's residual; the error bound of the next frames becomes
@@ -346,7 +353,7 @@ class Tracker:
                 else (img if s.optical_flow else None)
             if i in ann:
                 f = self._annotated(img, ann[i], prev)
-                out.append(f)
+                out.append(f.keep())
                 prev, last_good, prev_grey, prev_ok = f.landmarks, f.landmarks, grey, True
                 continue
             fixed = None
@@ -387,7 +394,7 @@ class Tracker:
                 f.bits |= FAILED | (REDETECTED if detected else 0)
             elif detected:
                 f.bits |= REDETECTED
-            out.append(f)
+            out.append(f.keep())
             prev, prev_grey, prev_ok = f.landmarks, grey, not f.bits & FAILED
             if prev_ok:
                 last_good = f.landmarks
@@ -403,7 +410,7 @@ class Tracker:
             frames=np.arange(start, start + n, dtype=np.int64),
             landmarks=np.array([f.landmarks for f in out], float).reshape(n, N, 2),
             p=np.array([f.p for f in out], f32).reshape(n, k),
-            q=np.array([f.q for f in out], f32).reshape(n, l),
+            q=np.array([f.keep().q for f in out], f32).reshape(n, l),
             error=np.array([f.error for f in out], f32),
             mahalanobis=np.array([f.d2 for f in out], f32),
             jump=np.array([f.jump for f in out], f32),
