@@ -10,13 +10,15 @@ arrays of :meth:`core.tracking.TrackResult.arrays`; settings JSON: model id and 
 ``start`` / ``stop``, thresholds, tracker settings, seconds). The track row is the commit
 marker: a chunk killed before it is written is tracked again.
 
-Chunks: a media of more than 1.5 x ``chunk_frames`` frames is cut into chunks of about
-``chunk_frames``, a boundary within a quarter chunk of an annotated frame moved onto it. A
-chunk starts from the stored predicted landmarks of the frame before it (this model's, from an
+Chunks: a media of more than 1.5 x ``chunk_frames`` frames is cut into tasks of about
+``chunk_frames``, a boundary within a quarter chunk of an annotated frame moved onto it; a task
+is tracked and stored in chunks of about ``store_frames`` (125) cut the same way, each
+continuing from the previous chunk's last fit, so a kill loses at most the chunk in hand (a
+900-frame clip is one task of 7 stored chunks). A task starts from the stored predicted landmarks of the frame before it (this model's, from an
 earlier chunk or run), else the nearest annotated frame, else the mean shape at the mean pose
 of the project's annotated frames (so parallel chunks may differ slightly from a serial run).
 
-Resume: the granularity is the chunk. A media whose track rows *of the same model* cover every
+Resume: the granularity is the stored chunk. A media whose track rows *of the same model* cover every
 frame is skipped (``force`` re-tracks it); otherwise only the ranges no track row covers are
 tracked, so a run killed at any point (SIGKILL included) and started again ends with every
 frame covered by exactly one track row (a chunk killed between its landmarks and its track row
@@ -91,7 +93,7 @@ def run_chunk(project_dir: str, model_id: int, settings: dict, thresholds: dict,
         tracker = Tracker(fm, s, Thresholds.from_dict(thresholds), fitter=fitter,
                           retry_fitter=retry)
         return track_range(project, tracker, row, media, start, stop, progress=progress,
-                           cancel=cancel, starts=starts).to_dict()
+                           cancel=cancel, starts=starts, resume=True).to_dict()
 
 
 def _warm(project_dir: str, model_id: int, settings: dict) -> None:
@@ -327,8 +329,8 @@ class _Without:
 
 def _stored_thresholds(project, row, s: TrackSettings) -> Thresholds | None:
     """The thresholds of the latest track row of model ``row`` tracked with the settings ``s``
-    (``chunk_frames`` aside), or None."""
-    want = {k: v for k, v in s.to_dict().items() if k != "chunk_frames"}
+    (``chunk_frames`` and ``store_frames`` aside), or None."""
+    want = {k: v for k, v in s.to_dict().items() if k not in ("chunk_frames", "store_frames")}
     for t in reversed(project.tracks()):
         if t.model_id == row.id and "thresholds" in t.settings and all(
                 t.settings.get(k) == v for k, v in want.items()):

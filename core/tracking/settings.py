@@ -31,7 +31,9 @@ class TrackSettings:
     :class:`core.fitting.AAMFitter`). ``optical_flow``: move the previous landmarks by LK flow
     (``flow_window`` px, ``flow_levels`` pyramid levels) before fitting. ``reinit``:
     re-initialise failed frames. Thresholds: None = learned (module docstring).
-    ``chunk_frames``: batch / resume unit (:mod:`core.tracking.batch`). ``perturbations``,
+    ``chunk_frames``: batch unit, a task of a worker (:mod:`core.tracking.batch`);
+    ``store_frames``: storage and resume unit, a task's chunks stored one by one, each
+    continuing from the previous one's last fit. ``perturbations``,
     ``seed``: threshold learning. ``retry_algorithm``: refit a failed frame with this
     algorithm before re-initialising (None or the same as ``algorithm``: no retry).
     ``shape_variance``: fit the leading shape modes explaining this fraction of the model's
@@ -54,6 +56,7 @@ class TrackSettings:
     mahalanobis_quantile: float = 0.999
     jump_threshold: float | None = None
     chunk_frames: int = 1000
+    store_frames: int = 125
     perturbations: int = 2
     seed: int = 0
     shape_variance: float | None = 0.9

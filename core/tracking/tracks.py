@@ -20,7 +20,7 @@ from core.tracking.tracker import (CHECKS, FAILED, FLAG_NAMES, Thresholds, Track
                                    mean_pose_start)
 
 __all__ = ["track_media", "track_range", "TrackSummary", "load_track", "plan_chunks",
-           "coverage", "TrackError"]
+           "store_chunks", "coverage", "TrackError"]
 
 
 class TrackError(ValueError):
@@ -134,12 +134,25 @@ def plan_chunks(start: int, stop: int, annotated, chunk_frames: int) -> list[tup
     return list(zip(bounds, bounds[1:] + [int(stop)]))
 
 
+def store_chunks(start: int, stop: int, annotated, settings: TrackSettings) -> list:
+    """The chunks ``[a, b)`` a range is tracked and stored in: cut at ``chunk_frames`` (the
+    batch's tasks), each cut again at ``store_frames`` (what a kill can lose)."""
+    ann = sorted(annotated)
+    store = max(1, min(int(getattr(settings, "store_frames", 0) or settings.chunk_frames),
+                       int(settings.chunk_frames)))
+    return [c for a, b in plan_chunks(start, stop, ann, settings.chunk_frames)
+            for c in plan_chunks(a, b, ann, store)]
+
+
 def track_range(project, tracker: Tracker, model_row, media, start: int = 0,
                 stop: int | None = None, *, progress: ProgressFn | None = None,
-                cancel: CancelFn | None = None, starts: tuple | None = None) -> TrackSummary:
-    """Track frames ``[start, stop)`` of ``media`` chunk by chunk, storing each chunk as it
-    finishes (module docstring); a serial run starts each chunk from the previous one.
-    ``starts``: the media's :func:`_starts` when the caller has them (batch tasks)."""
+                cancel: CancelFn | None = None, starts: tuple | None = None,
+                resume: bool = False) -> TrackSummary:
+    """Track frames ``[start, stop)`` of ``media`` chunk by chunk (:func:`store_chunks`),
+    storing each chunk as it finishes (module docstring); each chunk starts from the previous
+    one's last fit, or the stored fit of the frame before it. ``starts``: the media's
+    :func:`_starts` when the caller has them (batch tasks). ``resume``: leave out the frames
+    this model's track rows already cover (a task run again after its worker died)."""
     from core.store.records import Media
     m = media if isinstance(media, Media) else project.get_media(media)
     stop = m.n_frames if stop is None else min(int(stop), m.n_frames)
@@ -147,9 +160,15 @@ def track_range(project, tracker: Tracker, model_row, media, start: int = 0,
     model, tag = tracker.model, _tag(model_row)
     ann, fallback = starts if starts is not None else _starts(project, model, [m])[m.name]
     scheme = model.scheme.name if model.scheme is not None else "ibug68"
-    chunks = plan_chunks(start, stop, sorted(ann), tracker.settings.chunk_frames)
+    todo = [(int(start), stop)]
+    if resume:
+        done = _tracked_mask(project, m, model_row.id)[int(start):stop]
+        todo = [(int(start) + a, int(start) + b) for a, b in _ranges(~done)]
+    chunks = [c for a, b in todo for c in store_chunks(a, b, ann, tracker.settings)]
     summary, initial = TrackSummary(m.name), None
     for j, (a, b) in enumerate(chunks):
+        if j and chunks[j - 1][1] != a:     # a gap (resumed): start from what is stored
+            initial = None
         if initial is None and a > 0 and a not in ann:
             prev = project.get_landmarks(m, a - 1, "predicted")
             if prev is not None and prev.source == tag and np.isfinite(prev.points).all():
@@ -184,17 +203,20 @@ def chunk_summary(media: str, arrays: Mapping[str, np.ndarray], seconds: float, 
 
 
 def stored_chunk(project_dir, model_id: int, media: str, start: int, stop: int) -> dict | None:
-    """The summary (:meth:`TrackSummary.to_dict`) of a chunk ``[start, stop)`` of ``media``
-    already stored by model ``model_id`` (a task whose worker died after storing it), or
-    None."""
+    """The summary (:meth:`TrackSummary.to_dict`) of a task ``[start, stop)`` of ``media``
+    whose every frame track rows of model ``model_id`` inside it already cover (a task whose
+    worker died after storing it, in one or several stored chunks), or None."""
     from core.store.project import Project
     with Project.open(project_dir) as p:
+        total, covered = TrackSummary(media), np.zeros(stop - start, bool)
         for t in p.tracks(media):
             st = t.settings
-            if t.model_id == model_id and st.get("start") == start and st.get("stop") == stop:
-                return chunk_summary(media, p.get_arrays(t.arrays_hash), st.get("seconds", 0.0),
-                                     start, stop, t.id).to_dict()
-    return None
+            a, b = st.get("start"), st.get("stop")
+            if t.model_id == model_id and a is not None and start <= a and b <= stop:
+                covered[a - start:b - start] = True
+                total.add(chunk_summary(media, p.get_arrays(t.arrays_hash),
+                                        st.get("seconds", 0.0), a, b, t.id))
+        return total.to_dict() if covered.all() else None
 
 
 def _model_row(project, model):
