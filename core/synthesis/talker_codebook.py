@@ -8,7 +8,9 @@ Landmarks per frame, by ``landmarks=``:
 
 ``tracked``  the predicted landmark sets the tracker stored for this model
              (``source = track:model=<id>``), every frame of the sentence; a sentence with an
-             untracked frame is left out and named in the notes;
+             untracked frame is left out, named in the notes and listed with its reason in
+             ``settings["left_out"]`` (:func:`core.store.provenance.left_out_recordings`:
+             stale, untracked, partial, held out, no alignment);
 ``user``     the user's sets (all frames annotated; for tests and small corpora).
 
 Held-out sentences (split ``test``) are projected too, so that evaluation can compare with them,
@@ -23,6 +25,7 @@ import numpy as np
 
 from core.media.progress import CancelFn, ProgressFn, Reporter
 from core.shape.dataset import media_source
+from core.store.provenance import LeftOut, left_out_recordings
 from core.synthesis.codebook import Codebook, CodebookError, _sha256, assemble_codebook
 from core.synthesis.trajectory import Trajectory
 
@@ -71,14 +74,20 @@ def build_talker_codebook(project, talker: str, *, model=None, landmarks: str = 
     kind, source = ("predicted", f"track:model={row.id}") if landmarks == "tracked" \
         else ("user", None)
     ids, splits, trajs, poses, als, left_out = [], [], {}, {}, {}, []
+    reasons = {x.name: x for x in left_out_recordings(project, talker, row.id,
+                                                      landmarks=landmarks)}
     for k, m in enumerate(media):
         sub = rep.sub(k / len(media) * 0.95, (k + 1) / len(media) * 0.95)
         al = project.get_alignment(m.id)
         lm = _frame_landmarks(project, m, kind, source)
         if al is None or lm is None:
-            why = "no alignment" if al is None else f"{landmarks} landmarks missing"
-            left_out.append(f"{m.name} ({why})")
+            why = reasons.get(m.name)
+            left_out.append(why if why is not None and why.reason != "held out" else LeftOut(
+                m.name, "unfitted", f"{landmarks} landmarks of some frames have no fit; "
+                "re-track", retrack=landmarks == "tracked"))
             continue
+        if m.name in reasons:                      # held out: projected, never observed
+            left_out.append(reasons[m.name])
         if lm.shape[1] != fm.n_points:
             if fm.scheme is None or fm.scheme.source is None:
                 raise CodebookError(f"{m.name}: landmarks have {lm.shape[1]} points, the model "
@@ -96,18 +105,20 @@ def build_talker_codebook(project, talker: str, *, model=None, landmarks: str = 
         splits.append(str(m.attributes.get("split", "train")))
         trajs[m.name], poses[m.name] = Trajectory(np.arange(m.n_frames) / fps, params), pz
         als[m.name] = al
+    out = [f"{x.name} ({x.message})" for x in left_out if x.reason != "held out"]
     if "train" not in splits:
         raise CodebookError(f"{project.directory}: talker {talker!r} has no training sentence "
                             f"with an alignment and {landmarks} landmarks"
-                            + (f" (left out: {', '.join(left_out[:5])})" if left_out else ""))
+                            + (f" (left out: {', '.join(out[:5])})" if out else ""))
     notes = []
-    if left_out:
-        notes.append(f"{len(left_out)} recordings left out: " + ", ".join(left_out[:10])
-                     + (" ..." if len(left_out) > 10 else ""))
+    if out:
+        notes.append(f"{len(out)} recordings left out: " + ", ".join(out[:10])
+                     + (" ..." if len(out) > 10 else ""))
     model_file = project.arrays_dir / f"{row.file_hash}.npz"
     settings = {"fps": float(media[0].fps or 25.0), "model_file": f"arrays/{model_file.name}",
                 "model_sha256": _sha256(model_file), "model_id": row.id, "model_name": row.name,
-                "talker": talker, "landmarks_source": landmarks}
+                "talker": talker, "landmarks_source": landmarks,
+                "left_out": [x.to_dict() for x in left_out]}   # structured, for the GUI
     return assemble_codebook(ids, splits, trajs, poses, als, fm, rep, n_samples=n_samples,
                              shape_weight=shape_weight, gamma=gamma, v_statistic=v_statistic,
                              settings=settings, project=str(project.directory), notes=notes,

@@ -342,14 +342,17 @@ def run_batch(project_dir, *, media: list[str] | None = None, model=None,
               settings: TrackSettings | Mapping | None = None, workers: int = 1,
               scheduler: str | None = None, force: bool = False,
               progress: ProgressFn | None = None, cancel: CancelFn | None = None,
-              on_plan: Callable[[dict], None] | None = None) -> dict:
+              on_plan: Callable[[dict], None] | None = None,
+              on_chunk: Callable[[str, int, int, str], None] | None = None) -> dict:
     """Track media of a project in parallel, resuming what is stored (module docstring).
 
     ``media``: names (default every media of the model's talkers, :func:`model_sources`).
     ``scheduler``: a Dask scheduler address, or "local" for a LocalCluster of ``workers``.
     ``on_plan``: called before any tracking with the plan: ``media`` (to consider), ``done``
     (media already tracked), ``partial`` (media partly tracked), ``chunks`` and ``frames`` to
-    go, ``unreadable`` (names), ``thresholds`` ("stored" or "learned").
+    go, ``unreadable`` (names), ``thresholds`` ("stored" or "learned"). ``on_chunk(media,
+    start, stop, error)``: called as each task ends (error "" if it was stored), and for each
+    unreadable media (progress per clip in the GUI).
     Returns the summary: per media ``frames``, ``seconds`` (of fitting), ``fps``, ``flagged``
     counts, ``flagged_frames``, ``mean_error`` (grey levels); ``skipped`` media, task
     ``errors`` (media, start, stop, error), ``failed`` (names of the media with an error),
@@ -407,6 +410,8 @@ def run_batch(project_dir, *, media: list[str] | None = None, model=None,
     finally:
         if owned:
             project.close()
+    for e in errors if on_chunk is not None else ():
+        on_chunk(e["media"], e["start"], e["stop"], e["error"])
     total, t1 = sum(b - a for _, a, b in tasks), time.perf_counter()
     args = (directory, row.id, s.to_dict(), thr.to_dict())
     per: dict[str, TrackSummary] = {}
@@ -417,6 +422,8 @@ def run_batch(project_dir, *, media: list[str] | None = None, model=None,
                 errors.append({"media": t[0], "start": t[1], "stop": t[2], "error": err})
             else:
                 per.setdefault(t[0], TrackSummary(t[0])).add(TrackSummary.from_dict(res))
+            if on_chunk is not None:
+                on_chunk(t[0], t[1], t[2], err or "")
         address = runner.address if runner is not None else scheduler
     finally:
         if runner is not None:

@@ -50,6 +50,8 @@ class TrackView(AnnotateView):
         row = QtWidgets.QHBoxLayout()
         for text, slot, tip in (
                 ("Track media", self.track_media, "Track every frame of this media (T)"),
+                ("Track all...", self.track_all, "Track every recording, the stale ones or "
+                 "the selected ones in the background, with progress per clip"),
                 ("Re-track from here", self.retrack_forward, "Track from this frame to the end"),
                 ("Refit frame", self.refit, "Fit this frame again keeping your corrections (F)"),
                 ("Accept fit", self.accept_fit,
@@ -150,10 +152,49 @@ class TrackView(AnnotateView):
         flags = self.arrays["flags"].astype(int)
         self.flagged = np.sort(frames[(flags & CHECKS_AND_FAILED) != 0])
         self.summary.setText(
+            self.track_state_text() +
             f"Track of {len(frames)} frames: mean fit error {np.nanmean(self.arrays['error']):.1f} "
             f"grey levels, {len(self.flagged)} frames flagged for review (N / Shift+N); "
             f"{self.n_promoted()} corrected or accepted frames for training.")
         self._refresh_marks()
+
+    def track_state(self):
+        """The current media's :class:`core.store.provenance.TrackState` against the current
+        model (None without media or model)."""
+        m, p = self.session.media, self.session.project
+        if m is None or p is None:
+            return None
+        row = self.session.model_row
+        models = p.models() if row is None else [row]
+        if not models:
+            return None
+        from core.store.provenance import track_states
+
+        return track_states(p, models[-1].id, [m.id])[m.name]
+
+    def track_state_text(self) -> str:
+        """"Stale: ..." when an older model (or only part of it) tracked this media."""
+        st = self.track_state()
+        if st is None or st.state == "current":
+            return ""
+        label = {"stale": "Stale", "partial": "Partly tracked"}.get(st.state, "Not tracked")
+        return (f"{label}: {st.describe()} (Track media, or Track all... for every stale "
+                "recording). ")
+
+    def track_all(self, selected=None):
+        """Open Track all... (``selected``: names to check; default the current media)."""
+        from workbench.views.track.track_all import TrackAllDialog
+
+        if self.session.project is None:
+            return None
+        m = self.session.media
+        names = selected if selected is not None else ([m.name] if m is not None else [])
+        dlg = TrackAllDialog(self.session, names, parent=self)
+        dlg.tracked.connect(lambda _s: self._after_tracking())
+        dlg.setAttribute(QtCore.Qt.WidgetAttribute.WA_DeleteOnClose)
+        self._track_all = dlg
+        dlg.open()
+        return dlg
 
     def _show_metric(self) -> None:
         """Draw the chosen per-frame metric, with its threshold, above the seek bar."""
@@ -303,6 +344,12 @@ class TrackView(AnnotateView):
 
     def shutdown(self, timeout_ms: int = 10000) -> None:
         self.jobs.shutdown(timeout_ms)
+        dlg = getattr(self, "_track_all", None)
+        if dlg is not None:
+            try:
+                dlg.shutdown(timeout_ms)
+            except RuntimeError:            # already deleted
+                pass
 
 
 def _reasons(flags: int) -> list[str]:
