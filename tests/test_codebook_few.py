@@ -7,7 +7,8 @@ from workbench.views.codebook.heatmap import FEW_OBSERVATIONS
 from workbench.views.codebook.phoneme_panel import PHONE_ROLE
 
 
-def test_few_observations_are_starred_with_their_counts(qtbot, open_window, sample_store, tmp_path):
+def test_few_observations_are_starred_with_their_counts(qtbot, open_window, sample_store,
+                                                        tmp_path):
     win = open_window(sample_store, (1200, 800))
     win.show_view("Codebook")
     view = win.views["Codebook"]

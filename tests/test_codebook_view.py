@@ -118,7 +118,8 @@ def test_clicking_a_heatmap_cell_selects_the_pair_and_overlays_their_means(qtbot
     vp = view.heatmap.glw.viewport()
     qtbot.mouseMove(vp, pos)
     qtbot.wait(20)
-    assert view.heatmap.hover_label.text() == f"m - p: {cb.similarity('M', 'P'):.2f}"
+    # (a phoneme with few observations says so after the score: test_codebook_few.py)
+    assert view.heatmap.hover_label.text().startswith(f"m - p: {cb.similarity('M', 'P'):.2f}")
     with qtbot.waitSignal(view.pairSelected, timeout=2000) as sig:
         qtbot.mouseClick(vp, LEFT, pos=pos)
     assert sig.args == ["M", "P"]
@@ -157,7 +158,7 @@ def test_viseme_order_groups_p_b_m_and_permutes_s(qtbot, view, cb):
         assert row_ticks == view.heatmap.plot.getAxis(cols)._tickLevels[0]
     ticks = sorted(view.heatmap.plot.getAxis("left")._tickLevels[0]
                    + view.heatmap.plot.getAxis("right")._tickLevels[0])
-    assert [t for _, t in ticks] == [x.lower() for x in labels]
+    assert [t.rstrip("*") for _, t in ticks] == [x.lower() for x in labels]  # * few observed
     assert [v for v, _ in ticks] == [k + 0.5 for k in range(len(labels))]
 
 

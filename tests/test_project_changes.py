@@ -151,3 +151,19 @@ def test_the_add_face_dialog_makes_a_face_in_the_background(qtbot, open_window, 
         qtbot.mouseClick(dlg.add_button, LEFT)
     assert "already exists" in sig.args[0]
     dlg.close()
+
+
+def test_a_model_trained_elsewhere_becomes_current(qtbot, open_window, sample_store, tmp_path):
+    d = tmp_path / "proj"
+    shutil.copytree(sample_store, d, ignore=shutil.ignore_patterns("project.sqlite-*"))
+    win = open_window(d)
+    s = win.session
+    before = s.model_row
+    seen = []
+    s.modelChanged.connect(seen.append)
+    with Project.open(d) as other:                   # as `workbench train` would, elsewhere
+        from core.model.face_model import load_model
+
+        row = other.add_model(load_model(d / "model.npz"), "retrained-elsewhere")
+    qtbot.waitUntil(lambda: s.model_row is not None and s.model_row.id == row.id, timeout=5000)
+    assert seen and s.model is not None and (before is None or before.id != row.id)

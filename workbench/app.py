@@ -295,8 +295,9 @@ class MainWindow(QtWidgets.QMainWindow):
             return False
         ok = self.open_project(project)
         if ok:
-            self.statusBar().showMessage(f"Created the project {project.directory}: import "
-                                         "recordings to start (File > Import recordings...)", 10000)
+            self.statusBar().showMessage(
+                f"Created the project {project.directory}: import recordings to start (File > "
+                "Import recordings...)", 10000)
         return ok
 
     def import_recordings(self) -> QtWidgets.QDialog | None:
