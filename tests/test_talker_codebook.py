@@ -59,4 +59,4 @@ def test_a_talker_without_tracks_is_refused_naming_why(tmp_path, capsys):
     capsys.readouterr()
     assert cli_main(["codebook", p, "--talker", "s1"]) == 2
     err = capsys.readouterr().err
-    assert "no training sentence" in err and "bbaf3s (tracked landmarks missing)" in err
+    assert "no training sentence" in err and "bbaf3s (not tracked; track it)" in err
