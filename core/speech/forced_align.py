@@ -133,7 +133,8 @@ def _decode(dec, pcm: bytes, text: str):
     return [(w.name, [(p.name, p.start, p.duration) for p in w]) for w in result]
 
 
-def align(audio: AudioInput, transcript: str, *, rate: int | None = None) -> Alignment:
+def align(audio: AudioInput, transcript: str, *, rate: int | None = None,
+          trim: bool = True) -> Alignment:
     """Force-align ``audio`` to ``transcript``.
 
     Parameters
@@ -146,6 +147,9 @@ def align(audio: AudioInput, transcript: str, *, rate: int | None = None) -> Ali
         lower case).
     rate : int, optional
         Sample rate of an array input (required then).
+    trim : bool
+        Align only the speech (:func:`speech_span`: the silence at the ends found from the
+        signal's energy), the silence around it ``SIL``; False: the whole signal.
 
     Returns
     -------
@@ -180,13 +184,67 @@ def align(audio: AudioInput, transcript: str, *, rate: int | None = None) -> Ali
     if duration < need:
         raise AlignmentFailed(f"audio of {duration:.3f} s is too short for {n_phones} phones "
                               f"(needs at least {need:.2f} s)")
+    lo, hi = speech_span(x, sr) if trim else (0, len(x))
+    if (hi - lo) / sr < need + 2 * SPAN_PAD:        # too little left: align it all
+        lo, hi = 0, len(x)
     try:
-        raw = _decode(get_decoder(), _to_pcm16(x, sr), " ".join(words))
+        raw = _decode(get_decoder(), _to_pcm16(x[lo:hi], sr), " ".join(words))
     except RuntimeError as exc:
         if isinstance(exc, AlignmentFailed):
             raise
         raise AlignmentFailed(f"pocketsphinx could not align: {exc}") from exc
-    return _to_alignment(raw, duration)
+    al = _to_alignment(raw, (hi - lo) / sr)
+    return _shifted(al, lo / sr, duration) if (lo, hi) != (0, len(x)) else al
+
+
+#: :func:`speech_span`: 10 ms frames; speech is louder than the quiet frames' level (their
+#: 10th percentile) by ``SPAN_DB`` or by a quarter of the loud frames' rise above it, for
+#: ``SPAN_RUN`` frames running; the span is padded by ``SPAN_PAD`` s of the silence around.
+SPAN_DB, SPAN_RUN, SPAN_PAD = 12.0, 3, 0.04
+
+
+def speech_span(x: np.ndarray, rate: int) -> tuple[int, int]:
+    """``(start, stop)`` samples of the speech in ``x``: from the first to the last run of
+    :data:`SPAN_RUN` loud 10 ms frames (energy, module constants), padded by
+    :data:`SPAN_PAD` s; the whole signal if nothing stands out. Forced alignment of the span
+    alone finds the leading and trailing silence that pocketsphinx, asked to cover the whole
+    signal with the words, gives to the first and last words (GRID's lwwz8n: "lay" from 0.00
+    s where speech starts at 0.28 s)."""
+    hop = max(int(rate * 0.01), 1)
+    n = len(x) // hop
+    if n < 4 * SPAN_RUN:
+        return 0, len(x)
+    e = np.sqrt(np.mean(np.asarray(x[:n * hop], float).reshape(n, hop) ** 2, axis=1)) + 1e-9
+    db = 20 * np.log10(e)
+    floor, loud = np.percentile(db, 10), np.percentile(db, 95)
+    over = db > floor + max(SPAN_DB, 0.25 * (loud - floor))
+    runs = np.convolve(over.astype(int), np.ones(SPAN_RUN, int), "valid") == SPAN_RUN
+    k = np.flatnonzero(runs)
+    if len(k) == 0:
+        return 0, len(x)
+    pad = int(SPAN_PAD * rate)
+    return max(0, int(k[0]) * hop - pad), min(len(x), (int(k[-1]) + SPAN_RUN) * hop + pad)
+
+
+def _shifted(al: Alignment, offset: float, duration: float) -> Alignment:
+    """An alignment of a span starting at ``offset`` s moved there, silence before and after
+    so that it tiles ``[0, duration]``."""
+    from core.speech.alignment import Segment, Word
+
+    phones = [Segment(p.start + offset, p.end + offset, p.phone, p.label) for p in al.phones]
+    if offset > 0:
+        if phones[0].phone == SILENCE:
+            phones[0] = Segment(0.0, phones[0].end, SILENCE, phones[0].label)
+        else:
+            phones.insert(0, Segment(0.0, offset, SILENCE, "<sil>"))
+    end = phones[-1].end
+    if duration - end > 1e-9:
+        if phones[-1].phone == SILENCE:
+            phones[-1] = Segment(phones[-1].start, duration, SILENCE, phones[-1].label)
+        else:
+            phones.append(Segment(end, duration, SILENCE, "<sil>"))
+    words = tuple(Word(w.start + offset, w.end + offset, w.word) for w in al.words)
+    return Alignment(tuple(phones), words).validate()
 
 
 def _to_alignment(raw, duration: float) -> Alignment:
