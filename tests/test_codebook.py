@@ -162,7 +162,9 @@ def test_observations_are_the_training_phones_with_context(codebook):
     assert (o.left[o.token == 0] == "SIL").all()  # silence beyond the sentence
     tr = codebook.trajectories[sid]
     n = codebook.settings["n_samples"]
-    np.testing.assert_allclose(o.samples[i], tr.sample(o.start[i], o.end[i], n) / codebook.scale)
+    speech = codebook.speech                  # the samples are of the speech part
+    np.testing.assert_allclose(o.samples[i], speech.speech_part(tr.sample(o.start[i], o.end[i],
+                                                                          n)) / codebook.scale)
     j = codebook.index(o.phone[i])
     np.testing.assert_allclose(codebook.means[j], o.samples[o.phone == o.phone[i]].mean(axis=0))
 

@@ -108,8 +108,12 @@ def test_evaluation_table_has_the_baselines_and_synthesis_beats_random(sample, c
     assert ev.sentences == [s for s, sp in zip(cb.sentences, cb.splits) if sp == "test"]
     assert main(["eval", str(d), "--json", "-q", "--n", "1", "3"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out["rows"]) == {"random", "viseme", "dominance", "N=1", "N=3",
-                                "original, smoothed", "original"}
+    assert set(out["rows"]) == {"random", "viseme", "dominance", "N=1", "N=3", "search",
+                                "linear", "original, smoothed", "floor", "original"}
+    for key in ("r_open", "open_err", "lip_shape"):          # the mouth's measures, by name
+        assert all(isinstance(r[key], float) for r in out["rows"].values())
+    assert out["rows"]["floor"]["r_open"] > out["rows"]["N=3"]["r_open"] > \
+        out["rows"]["random"]["r_open"]
     assert main(["eval", str(d), "-q"]) == 0
     text = capsys.readouterr().out
     assert "dominance" in text and "N=5" in text and "RMSE" in text

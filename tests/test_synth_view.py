@@ -153,7 +153,7 @@ def test_typed_text_gives_frames_fig3_curves_and_units(qtbot, view, cb):
         assert table.item(r, 1).text() == ch.target.lower()
         assert table.item(r, 3).text().startswith(ch.used.lower())
         ex = table.item(r, 4).text()
-        assert 1 <= len(ch.examples) <= 3          # N = 3, fewer if the codebook has fewer
+        assert 1 <= len(ch.examples) <= 5          # 5 paths, fewer if the codebook has fewer
         for e in ch.examples:
             assert e.sentence in ex and f"{e.weight:.2f}" in ex
     assert view.export_mp4_button.isEnabled()
@@ -276,7 +276,10 @@ def test_export_mp4_png_and_csv(qtbot, view, tmp_path):
 
 # ----------------------------------------------------------------------------- settings
 def test_settings_n_context_smoothing_and_gamma(qtbot, view, cb):
+    assert view.method_picker.choice() == ("unit", "search")     # the default synthesiser
     sp = view.settings_panel
+    assert (sp.n_spin.value(), sp.c_spin.value()) == (5, 2)      # 5 paths, 2 phones of context
+    view.method_picker.set_choice("unit", "paper")               # Eq. 5's weights follow gamma
     assert (sp.n_spin.value(), sp.c_spin.value(), sp.smoothing()) == (3, 1, "gcv")
     assert sp.gamma_spin.value() == pytest.approx(cb.gamma, abs=1e-4)
     base = _synthesise(qtbot, view, TEXT).result

@@ -120,8 +120,9 @@ def animate_frames(model, face: TargetFace, params: np.ndarray, *, n_shape: int 
 
 
 def make_face_video(project_dir, face, out_mp4, *, text: str | None = None, phones=None,
-                    audio=None, transcript: str | None = None, n_best: int = 3,
-                    context: int = 1, smoothing="gcv", csv_path=None, appearance: str = "full",
+                    audio=None, transcript: str | None = None, n_best: int | None = None,
+                    context: int | None = None, smoothing="gcv", csv_path=None,
+                    appearance: str = "full",
                     mouth_scale: bool = False, match_opening: bool = False,
                     backdrop: str = "auto", feather: float = 3.0,
                     progress: ProgressFn | None = None, cancel: CancelFn | None = None) -> dict:

@@ -3,7 +3,8 @@ window can notice writes made by its own jobs *and* by other processes (the comm
 
 :class:`ChangeWatcher` first compares a gate -- SQLite's ``PRAGMA data_version`` (changes when
 another connection commits), this connection's ``total_changes`` (its own commits) and the
-stat of ``PROJECT/codebook.npz`` (the synthesis codebook is a file). While the gate holds, a
+stat of ``PROJECT/codebook.npz`` and ``PROJECT/predictor.npz`` (the synthesis codebook and
+the learned predictor are files; the predictor counts as the ``codebook`` kind). While the gate holds, a
 poll costs one PRAGMA and one ``stat``; when it moves, a few aggregate queries (counts, max
 ids and times, all on small tables or indexes) say which kinds changed:
 
@@ -22,6 +23,8 @@ __all__ = ["KINDS", "ChangeWatcher", "stamps", "CODEBOOK_FILE"]
 
 KINDS = ("media", "landmarks", "model", "tracks", "codebook", "faces", "viewing_tests")
 CODEBOOK_FILE = "codebook.npz"
+#: the learned predictor beside it (a change counts as a change of the codebook kind).
+PREDICTOR_FILE = "predictor.npz"
 
 _QUERIES = {
     "media": "SELECT count(*), coalesce(max(id), 0), max(added) FROM media",
@@ -59,7 +62,8 @@ def stamps(project) -> dict[str, tuple]:
     rows = project._q("SELECT id, name, n_frames, attributes FROM media ORDER BY id")
     digest = hashlib.sha1(repr(rows).encode()).hexdigest()
     out["media"] = out["media"] + (digest,)
-    out["codebook"] = out["codebook"] + _file_stamp(Path(project.directory) / CODEBOOK_FILE)
+    out["codebook"] = out["codebook"] + _file_stamp(Path(project.directory) / CODEBOOK_FILE) \
+        + _file_stamp(Path(project.directory) / PREDICTOR_FILE)
     return out
 
 
@@ -81,7 +85,8 @@ class ChangeWatcher:
             return (object(),)                 # unknown: always look
         version = conn.execute("PRAGMA data_version").fetchone()[0]
         return (version, conn.total_changes,
-                _file_stamp(Path(p.directory) / CODEBOOK_FILE))
+                _file_stamp(Path(p.directory) / CODEBOOK_FILE),
+                _file_stamp(Path(p.directory) / PREDICTOR_FILE))
 
     def poll(self) -> frozenset[str]:
         """The kinds changed since the last poll (empty: nothing, or the project is closed)."""

@@ -195,6 +195,9 @@ class Codebook:
     means (n_ph, N, K) ``P^i``; v (n_ph,); w (K,); D, S (n_ph, n_ph); gamma.
     missing : phonemes without a training observation (not in ``S``). notes : caveats.
     settings, provenance : JSON-serialisable dicts.
+    speech : the speech / non-speech split (:class:`core.synthesis.speech_space.SpeechSpace`)
+        learned from the training frames; the observations' samples, ``means``, ``D`` and ``S``
+        are of the speech part. None in codebooks written before it existed.
     """
 
     sentences: list[str]
@@ -216,6 +219,7 @@ class Codebook:
     notes: list[str] = field(default_factory=list)
     settings: dict = field(default_factory=dict)
     provenance: dict = field(default_factory=dict)
+    speech: "SpeechSpace | None" = None
 
     def index(self, phone: str) -> int:
         """Row of ``phone`` in ``S``; KeyError (saying why) for a phoneme not in it."""
@@ -264,6 +268,8 @@ class Codebook:
                   "means": self.means, "v": self.v, "w": self.w, "D": self.D, "S": self.S,
                   "gamma": np.float64(self.gamma)}
         arrays.update({f"obs_{f.name}": np.asarray(getattr(o, f.name)) for f in fields(o)})
+        if self.speech is not None:
+            arrays.update(self.speech.to_arrays())
         buf = io.BytesIO()
         np.savez_compressed(buf, **arrays)
         atomic_write_bytes(path, buf.getvalue())
@@ -291,10 +297,13 @@ class Codebook:
                             tuple(Word(float(a0), float(a1), wd) for a0, a1, wd in d["words"]))
                for s, d in meta["alignments"].items()}
         obs = Observations(**{f.name: a[f"obs_{f.name}"] for f in fields(Observations)})
+        from core.synthesis.speech_space import SpeechSpace
+
         return Codebook(ids, meta["splits"], trajs, {s: a["poses"][k] for s, k in span.items()},
                         als, int(meta["n_shape"]), a["scale"], obs, meta["phonemes"], a["means"],
                         a["v"], a["w"], a["D"], a["S"], float(a["gamma"]), meta["missing"],
-                        meta["notes"], meta["settings"], meta["provenance"])
+                        meta["notes"], meta["settings"], meta["provenance"],
+                        SpeechSpace.from_arrays(a))
 
     def summary(self) -> dict:
         """Counts and settings for reports and ``--json``."""
@@ -303,7 +312,12 @@ class Codebook:
                 "parameters": {"shape": self.n_shape, "appearance": len(self.scale) - self.n_shape},
                 "observations": len(self.observations), "phonemes": len(self.phonemes),
                 "missing": self.missing, "gamma": self.gamma, "notes": self.notes,
-                "settings": self.settings}
+                "settings": self.settings,
+                "speech": None if self.speech is None else {
+                    "directions": self.speech.n_speech, "of": len(self.speech.r2),
+                    "threshold": self.speech.threshold,
+                    "compared": "speech part" if self.settings.get("compare") == "speech"
+                    else "all parameters"}}
 
 
 # ------------------------------------------------------------------ building
@@ -435,15 +449,22 @@ def build_codebook(project_dir, *, n_samples: int = 5, shape_weight: float = 0.5
 def assemble_codebook(ids, splits, trajs, poses, als, model, rep: Reporter, *, n_samples: int,
                       shape_weight: float, gamma: float | None, v_statistic: str,
                       settings: dict, project: str, notes: list[str],
-                      t_start: float) -> Codebook:
+                      t_start: float, speech_split: bool = True) -> Codebook:
     """The codebook of sentences already projected onto ``model`` (Section 3.1): observations
     of the training sentences, the phonemes' mean sub-trajectories, Eq. 3 distances and Eq. 4
     similarities. ``trajs``/``poses``/``als``: per sentence id its :class:`Trajectory`, poses
     (n, 4) and :class:`~core.speech.Alignment`; ``settings`` adds to the stored settings
-    (fps, model file, landmarks source)."""
-    rep.step(0.95, "phoneme similarity (Eq. 3-4)")
+    (fps, model file, landmarks source). ``speech_split``: learn the speech space and compare
+    phonemes on the speech part (:mod:`core.synthesis.speech_space`; False: all parameters,
+    as the paper)."""
+    rep.step(0.95, "speech and non-speech (the phones' share of each direction)")
     scale = np.concatenate([model.shape.pca.sd, model.appearance.pca.sd]).clip(min=1e-12)
-    obs = _observations(ids, splits, als, trajs, scale, n_samples)
+    speech = fit_codebook_speech(ids, splits, trajs, als, scale,
+                                 float(settings.get("fps", 25.0))) if speech_split else None
+    rep.step(0.97, "phoneme similarity (Eq. 3-4)")
+    compared = trajs if speech is None else {
+        s: Trajectory(t.times, speech.speech_part(t.values)) for s, t in trajs.items()}
+    obs = _observations(ids, splits, als, compared, scale, n_samples)
     w = parameter_weights(model.shape.pca.eigenvalues, model.appearance.pca.eigenvalues,
                           shape_weight)
     seen = set(obs.phone.tolist())
@@ -467,10 +488,24 @@ def assemble_codebook(ids, splits, trajs, poses, als, model, rep: Reporter, *, n
     notes += extra
     settings = {"n_samples": n_samples, "shape_weight": shape_weight, "gamma": gamma,
                 "v_statistic": v_statistic, "normalised": True, "context_width": CONTEXT_WIDTH,
-                **settings}
+                "compare": "all" if speech is None else "speech", **settings}
     provenance = {"project": project, "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
                   "model_summary": model.summary(), "format_version": FORMAT_VERSION,
                   "build_seconds": round(time.perf_counter() - t_start, 2)}
     rep.step(1.0, "done")
     return Codebook(ids, splits, trajs, poses, als, model.shape.n_modes, scale, obs, phonemes,
-                    means, v, w, D, eq4_similarities(D, g), g, missing, notes, settings, provenance)
+                    means, v, w, D, eq4_similarities(D, g), g, missing, notes, settings, provenance,
+                    speech)
+
+
+def fit_codebook_speech(ids, splits, trajs, als, scale, fps: float):
+    """The speech space (:func:`core.synthesis.speech_space.fit_speech_space`) of the training
+    sentences' frames and their phone labels; None with fewer than 2 training sentences."""
+    from core.synthesis.speech_space import fit_speech_space, frame_labels
+
+    train = [s for s, sp in zip(ids, splits) if sp == "train" and s in als]
+    if len(train) < 2:
+        return None
+    return fit_speech_space([trajs[s].values for s in train],
+                            [frame_labels(als[s], len(trajs[s]), fps) for s in train],
+                            scale, fps=fps)

@@ -13,6 +13,11 @@ The face is blended with a feathered edge (:func:`feather_alpha`): the warped ma
 ``feather`` + 3 px and blurred with a Gaussian of sigma ``feather``, so the hull of the
 landmarks does not show as a seam; ``feather=0`` pastes it hard, as the paper's face-on-black renders do.
 
+Only the speech moves: with the codebook's speech space, the face's non-speech part (head
+turn and nod that the similarity leaves in the shape, blinks, brows, the session's lighting)
+is the backdrop frame's own, from its track (:meth:`Backdrop.own_motion`), so the face keeps
+the recorded head's pose, blinks and colour.
+
 Which sentence: the one asked for (e.g. a held-out sentence, to show the original and the
 synthesis of the same words side by side), else the shortest training sentence at least as
 long as the utterance, else the longest.
@@ -62,16 +67,30 @@ class Backdrop:
     sentence : the recorded sentence (media name). path : its video file.
     frames : (m, H, W, 3) uint8, the sentence's frames (read once).
     poses : (m, 4) float, ``(a, b, tx, ty)`` of each frame (model frame -> image pixels).
+    params : (m, K) float, each frame's own tracked raw ``(p, q)`` (None: unknown).
     """
 
     sentence: str
     path: Path
     frames: np.ndarray
     poses: np.ndarray
+    params: np.ndarray | None = None
 
     def index(self, n: int) -> np.ndarray:
         """``(n,)`` the backdrop frame of each of ``n`` output frames (:func:`pingpong_index`)."""
         return pingpong_index(min(len(self.frames), len(self.poses)), n)
+
+    def own_motion(self, codebook, params: np.ndarray) -> np.ndarray:
+        """(n, K) raw: the speech part of ``params`` (n, K) with, at each output frame, the
+        non-speech part of the backdrop frame it is drawn on (its head turn and nod, blinks,
+        brows, lighting: :meth:`core.synthesis.speech_space.SpeechSpace.with_other`), so only
+        the speech moves; ``params`` as they are without a speech space or tracked params."""
+        speech = getattr(codebook, "speech", None)
+        params = np.asarray(params, float)
+        if speech is None or self.params is None or not len(params):
+            return params
+        own = self.params[self.index(len(params))]
+        return speech.with_other(params, own)
 
     def for_frames(self, n: int) -> tuple[list[np.ndarray], np.ndarray]:
         """(``n`` background frames, ``(n, 4)`` poses) for an ``n``-frame utterance."""
@@ -115,4 +134,6 @@ def talker_backdrop(directory, codebook, n: int, *, sentence: str | None = None)
             frames = np.stack(list(reader.iter_frames(0, min(len(reader), len(poses)))))
     except VideoError as exc:
         raise ValueError(f"{path}: cannot read the backdrop video of {sid} ({exc})") from None
-    return Backdrop(sid, path, frames, poses[:len(frames)])
+    own = codebook.trajectories[sid].values if sid in codebook.trajectories else None
+    return Backdrop(sid, path, frames, poses[:len(frames)],
+                    None if own is None else np.asarray(own, float)[:len(frames)])

@@ -24,6 +24,18 @@ Measures (``x`` = parameters in sd units, ``x_m / sqrt(lambda_m)``; means over s
 ``join``      mean velocity change at the phone boundaries, :func:`join_velocity_jumps`
               (sd per frame); the original row gives natural speech's value at the same joins.
 ``var``       variance ratio ``sum_m var(synth_m) / sum_m var(orig_m)``: < 1 is over-smoothing.
+``r_open``, ``open_err``, ``lip_shape``, ``lip_<class>``  measures that look at the mouth
+              whatever the parameters' split (:mod:`core.synthesis.mouth_measures`): the
+              inner-lip opening's correlation with the original's and its mean error, the lip
+              points' error after aligning the lips by their own similarity, and the lip error
+              per phone class (``lip_bilabial``: P B M, where the lips must close), all over the
+              mouth width.
+
+The non-speech part: with the codebook's speech space (:mod:`core.synthesis.speech_space`)
+every row's parameters are reduced to their speech part, the non-speech part (head turn and
+nod, blinks, lighting) at the talker's neutral values: it never comes from the held-out
+sentence itself, which would hand every row the original's head motion. ``floor`` is the
+original itself so reduced: the best any method can do in that setting.
 
 Rows
 ----
@@ -40,6 +52,11 @@ Rows
                silence 0.5), ``theta`` 14 /s before the centre and 16 /s after; chosen a priori
                (not fitted to these sentences), and not the talker's own values.
 ``N=1..``      the synthesiser (:func:`core.synthesis.synthesize_parameters`, GCV smoothing).
+``search``     the sentence-level search (:mod:`core.synthesis.sentence_search`, 3 paths).
+``linear``     baseline: the 15-frame window of one-hot phones through ridge regression to the
+               speech part (:func:`core.synthesis.learned.train_linear`, trained here).
+``learned``    the project's sliding-window network (:mod:`core.synthesis.learned`).
+``floor``      the original's speech part, the non-speech part neutral (see above).
 ``original, smoothed``  the original trajectory through the same smoothing spline (the paper's
                "original (smoothed)" condition).
 ``original``   the original itself, re-synthesised through the model: 0 error by construction
@@ -57,6 +74,8 @@ import numpy as np
 from scipy.signal import butter, filtfilt
 
 from core.media.progress import CancelFn, ProgressFn, Reporter
+from core.synthesis.mouth_measures import mouth_points, mouth_scores
+from core.synthesis.speech_space import SYMBOLS, frame_labels
 from core.synthesis.unit_selection import resolve_phone, smooth_trajectory, synthesize_parameters
 
 __all__ = ["EvaluationError", "Evaluation", "evaluate", "evaluate_project", "score",
@@ -71,8 +90,10 @@ DOMINANCE_ALPHA = {"PP": 2.0, "FF": 2.0, "CH": 1.5, "U": 1.5, "O": 1.5, "TH": 1.
 #: dominance decay rates (1/s) before and after a phone's centre.
 DOMINANCE_THETA = (14.0, 16.0)
 METRICS = ("rmse", "rmse_p", "rmse_q", "r", "r_p1", "r_p2", "r_p3", "lm", "lm_truth", "dtw",
-           "join", "var")
-_LOWER_BETTER = {"rmse", "rmse_p", "rmse_q", "lm", "lm_truth", "dtw"}
+           "join", "var", "r_open", "open_err", "lip_shape", "lip_bilabial", "lip_labiodental",
+           "lip_rounded", "lip_open", "lip_other")
+_LOWER_BETTER = {"rmse", "rmse_p", "rmse_q", "lm", "lm_truth", "dtw", "open_err", "lip_shape",
+                 "lip_bilabial", "lip_labiodental", "lip_rounded", "lip_open", "lip_other"}
 
 
 class EvaluationError(ValueError):
@@ -240,7 +261,9 @@ class Evaluation:
         """The table as text: one row per method, the measures as columns."""
         cols = [("rmse", "RMSE"), ("r", "r"), ("r_p1", "r p1"), ("r_p2", "r p2"),
                 ("r_p3", "r p3"), ("lm", "lm/mw"), ("lm_truth", "truth/mw"), ("dtw", "DTW"),
-                ("join", "join"), ("var", "var")]
+                ("join", "join"), ("var", "var"), ("r_open", "r_open"),
+                ("open_err", "open_err"), ("lip_shape", "lip_shape"),
+                ("lip_bilabial", "lip_PBM")]
         w = max(len(m) for m in self.rows) + 2
         lines = [f"{'method':<{w}}" + "".join(f"{h:>9}" for _, h in cols)]
         for m, row in self.rows.items():
@@ -260,11 +283,16 @@ def _segments_of(codebook, sid: str, project: Path | None, entry: dict | None):
 
 
 def evaluate(codebook, model, *, project_dir=None, n_values: Sequence[int] = (1, 3, 5),
-             context: int = 1, smoothing="gcv", seed: int = 0,
+             context: int = 1, smoothing="gcv", seed: int = 0, search: bool = True,
+             predictor=None, linear: bool = True,
              progress: ProgressFn | None = None, cancel: CancelFn | None = None) -> Evaluation:
     """Evaluate on the codebook's held-out sentences (see the module docstring).
 
     ``project_dir`` (optional) supplies the TextGrids and the ground-truth landmarks.
+    ``search``: a row for the sentence-level search (``search``); ``predictor``: a trained
+    :class:`core.synthesis.learned.Predictor` for the ``learned`` row; ``linear``: the linear
+    sliding-window baseline (``linear``, trained here on the training sentences). These three
+    need the codebook's speech space.
     """
     rep, cb = Reporter(progress, cancel), codebook
     tests = [s for s, sp in zip(cb.sentences, cb.splits) if sp == "test"]
@@ -280,10 +308,20 @@ def evaluate(codebook, model, *, project_dir=None, n_values: Sequence[int] = (1,
     train = {s for s, sp in zip(cb.sentences, cb.splits) if sp == "train"}
     lips, corners = _lip_points(model)
     fps = float(cb.settings.get("fps", 25.0))
-    methods = ["random", "viseme", "dominance"] + [f"N={n}" for n in n_values] \
-        + ["original, smoothed", "original"]
+    speech = getattr(cb, "speech", None)
+    search, linear = search and speech is not None, linear and speech is not None
+    lin = None
+    if linear:
+        from core.synthesis.learned import train_linear
+
+        lin = train_linear(cb)
+    extra = (["search"] if search else []) + (["linear"] if linear else []) \
+        + (["learned"] if predictor is not None and speech is not None else [])
+    methods = ["random", "viseme", "dominance"] + [f"N={n}" for n in n_values] + extra \
+        + ["original, smoothed"] + (["floor"] if speech is not None else []) + ["original"]
     per = {m: {} for m in methods}
     notes: set[str] = set()
+    mp = mouth_points(model.scheme, model.n_points)
     for i, sid in enumerate(tests):
         rep.step(i / len(tests), f"evaluating {sid}")
         segs = _segments_of(cb, sid, project, entries.get(sid))
@@ -302,7 +340,23 @@ def evaluate(codebook, model, *, project_dir=None, n_values: Sequence[int] = (1,
                 raise EvaluationError(f"{sid}: synthesis used non-training sentences {bad}")
             notes.update(f"{sid}: {x}" for x in res.notes)
             runs[f"N={n}"] = res.params
+        if search:
+            res = synthesize_parameters(cb, segs, context=context, smoothing=smoothing, fps=fps,
+                                        exclude_sentences=(sid,), method="search")
+            if {e.sentence for c in res.choices for e in c.examples} - train:
+                raise EvaluationError(f"{sid}: the search used non-training sentences")
+            runs["search"] = res.params
+        from core.synthesis.learned import synthesize_learned
+
+        for name, pred in (("linear", lin), ("learned", predictor)):
+            if name in methods:
+                runs[name] = synthesize_learned(pred, cb, segs, fps=fps,
+                                                smoothing=smoothing if name == "linear"
+                                                else None).params
         runs["original, smoothed"] = smooth_trajectory(orig, smoothing)[0]
+        if speech is not None:   # every row: the same neutral non-speech part
+            runs = {k: speech.speech_part(v) for k, v in runs.items()}
+            runs["floor"] = speech.speech_part(orig)
         runs["original"] = orig
         m = min(len(orig), *(len(v) for v in runs.values()))
         if any(len(v) != len(orig) for v in runs.values()):
@@ -316,19 +370,26 @@ def evaluate(codebook, model, *, project_dir=None, n_values: Sequence[int] = (1,
             if model.scheme is not None and t.shape[1] != model.n_points:
                 t = np.stack([model.scheme.from_source(x) for x in t])
             truth = t if t.shape[1] == model.n_points and len(t) == m else None
+        labels = frame_labels(segs, m, fps, t0=segs[0].start)
+        fph = np.array(SYMBOLS)[labels]
         for name, vals in runs.items():
             lm_s = landmark_track(model, vals[:m, :cb.n_shape], poses[:m])
             per[name][sid] = score(orig[:m], vals[:m], scale=cb.scale, n_shape=cb.n_shape,
                                    joins=joins, lm_original=lm_o, lm_synth=lm_s,
                                    lm_truth=truth, lips=lips, corners=corners)
+            per[name][sid].update(mouth_scores(lm_s, lm_o, mp, fph))
     rows = {}
     for name in methods:
         rows[name] = {k: float(np.nanmean([per[name][s][k] for s in tests]))
                       if any(math.isfinite(per[name][s][k]) for s in tests) else math.nan
                       for k in METRICS}
     rep.step(1.0, "done")
+    if predictor is None and speech is not None:
+        notes.add("no learned predictor in the project: no 'learned' row "
+                  "(workbench predictor PROJECT trains one)")
     settings = {"n_values": list(n_values), "context": context, "smoothing": smoothing,
                 "seed": seed, "fps": fps, "held_out": len(tests),
+                "non_speech": "neutral" if speech is not None else "as synthesised",
                 "train_sentences": len(train), "observations": len(cb.observations)}
     return Evaluation(rows, per, tests, sorted(notes), settings)
 
@@ -340,8 +401,16 @@ def evaluate_project(project_dir, **kwargs) -> Evaluation:
     tracked originals)."""
     from core.synthesis.sources import SourceError, synthesis_inputs
 
+    from core.synthesis.methods import project_predictor
+
+    why = None
     try:
         inputs = synthesis_inputs(project_dir)
     except SourceError as exc:
         raise EvaluationError(str(exc)) from None
-    return evaluate(inputs.codebook, inputs.model, project_dir=Path(project_dir), **kwargs)
+    if "predictor" not in kwargs:
+        kwargs["predictor"], why = project_predictor(project_dir, inputs.codebook)
+    ev = evaluate(inputs.codebook, inputs.model, project_dir=Path(project_dir), **kwargs)
+    if kwargs.get("predictor") is None and why:
+        ev.notes.append(why)
+    return ev

@@ -263,11 +263,16 @@ def open_background(path):
 
 
 def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, audio=None,
-               transcript: str | None = None, n_best: int = 3, context: int = 1,
+               transcript: str | None = None, n_best: int | None = None,
+               context: int | None = None,
                smoothing="gcv", csv_path=None, background=None, backdrop: str | None = None,
                on_black: bool = False, feather: float = 3.0, render_as=None,
+               method: str = "unit", selection: str = "search",
                progress: ProgressFn | None = None, cancel: CancelFn | None = None) -> dict:
     """End to end: input (see :func:`utterance_phones`) -> synthesis -> mp4 with its audio.
+
+    ``method`` / ``selection``: :func:`core.synthesis.methods.synthesize` (unit selection by
+    the sentence-level search or the paper's Eq. 5, or the project's learned predictor).
 
     ``project_dir`` holds ``codebook.npz`` and its model (:func:`core.synthesis.sources.
     synthesis_inputs`: a sample folder's ``model.npz``, or the stored model a talker's codebook
@@ -290,9 +295,11 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
     import tempfile
     import time
 
+    import dataclasses
+
     from core.synthesis.composite import talker_backdrop
+    from core.synthesis.methods import project_predictor, synthesize
     from core.synthesis.sources import SourceError, synthesis_inputs
-    from core.synthesis.unit_selection import synthesize_parameters
 
     project, rep = Path(project_dir), Reporter(progress, cancel)
     t = {"start": time.perf_counter()}
@@ -311,8 +318,12 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
         segs, sound, source = utterance_phones(text=text, phones=phones, audio=audio,
                                                transcript=transcript, workdir=tmp)
         t["input"] = time.perf_counter()
-        res = synthesize_parameters(cb, segs, n_best=n_best, context=context, smoothing=smoothing,
-                                    fps=float(cb.settings.get("fps", 25.0)))
+        predictor, why = project_predictor(project, cb) if method == "learned" else (None, None)
+        if method == "learned" and predictor is None and why:
+            raise RenderError(why)
+        res = synthesize(cb, segs, method=method, selection=selection, n_best=n_best,
+                         context=context, smoothing=smoothing,
+                         fps=float(cb.settings.get("fps", 25.0)), predictor=predictor)
         t["synth"] = time.perf_counter()
         pose, used, blend = None, None, 0.0
         if scene is not None:
@@ -326,6 +337,7 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
                 raise RenderError(str(exc)) from None
             bg, pose = bd.for_frames(len(res))
             used, blend = bd.sentence, feather
+            res = dataclasses.replace(res, params=bd.own_motion(cb, res.params))
         info = render_video(model, res, out_mp4, audio=sound, size=inputs.size, background=bg,
                             pose=pose, feather=blend,
                             progress=rep.sub(0.2, 1.0).step if progress or cancel else None,

@@ -382,10 +382,17 @@ def _segments(segments) -> list[Segment]:
     return segs
 
 
+#: selection methods: the paper's per-phone choice (Eq. 5) or the sentence-level search.
+METHODS = ("paper", "search")
+#: a silence frame this far (s) from speech takes the talker's own silence fully.
+REST_RAMP = 0.08
+
+
 def synthesize_parameters(codebook, segments, *, n_best: int = 3, context: int = 1,
                           smoothing="gcv", fps: float = 25.0,
                           exclude_sentences: Sequence[str] = (),
-                          clamp_sd: float | None = 3.0) -> SynthResult:
+                          clamp_sd: float | None = 3.0, method: str = "paper",
+                          speech_only: bool = True, rest_silence: bool = True) -> SynthResult:
     """Synthesise the parameter trajectory of an utterance (Section 4).
 
     Parameters
@@ -399,7 +406,17 @@ def synthesize_parameters(codebook, segments, *, n_best: int = 3, context: int =
     fps : output frame rate.
     exclude_sentences : sentence ids whose observations may not be used (leave-one-out).
     clamp_sd : clip each parameter to ``+-clamp_sd`` sd (None: no clipping).
+    method : ``"paper"`` (each phone's ``N`` best by Eq. 5, blended) or ``"search"`` (one unit
+        per phone on each of the ``n_best`` best paths over the sentence, blended with equal
+        weights, :mod:`core.synthesis.sentence_search`).
+    speech_only : with the codebook's speech space (:mod:`core.synthesis.speech_space`), keep
+        only the units' speech part; the non-speech part (head pose, blinks, lighting) rests at
+        the talker's neutral values (a backdrop's own track replaces it when composited).
+    rest_silence : silence rests at the talker's closed-mouth rest, reached :data:`REST_RAMP`
+        s away from speech (needs the speech space).
     """
+    if method not in METHODS:
+        raise SynthError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     if n_best < 1 or context < 0 or not fps > 0:
         raise SynthError(f"need n_best >= 1, context >= 0 and fps > 0 "
                          f"(got {n_best}, {context}, {fps})")
@@ -420,6 +437,9 @@ def synthesize_parameters(codebook, segments, *, n_best: int = 3, context: int =
     phones = [s.phone for s in segs]
     pad = [SILENCE] * C + phones + [SILENCE] * C
     choices, notes, fell = [], [], {}
+    speech = getattr(cb, "speech", None)
+    picks = _search(cb, ix, segs, pad, C, allowed, speech, n_best) if method == "search" \
+        else None
     for k, seg in enumerate(segs):
         used, why = _fallback(cb, ix, seg.phone, allowed)
         if why is not None:
@@ -429,12 +449,19 @@ def synthesize_parameters(codebook, segments, *, n_best: int = 3, context: int =
         cand = cand[allowed[cand]]
         tl = [ix.row.get(p, ix.P) for p in pad[k:k + C][::-1]]
         tr = [ix.row.get(p, ix.P) for p in pad[k + C + 1:k + 2 * C + 1]]
-        delta = context_similarity(cb.S, ix.left[cand], ix.right[cand], tl, tr)
         dur = max(seg.end - seg.start, 1e-6)
-        mismatch = np.abs(np.log(np.maximum(ix.duration[cand], 1e-6) / dur))
-        order = np.lexsort((np.arange(len(cand)), mismatch, -np.round(delta, 12)))[:n_best]
-        chosen, dsel = cand[order], delta[order]
-        wts = dsel / dsel.sum() if dsel.sum() > 0 else np.full(len(dsel), 1.0 / len(dsel))
+        if picks is not None:            # a unit on several paths: once, their weights summed
+            chosen, count = np.unique([path[k] for path in picks], return_counts=True)
+            first = np.argsort([next(i for i, p in enumerate(picks) if p[k] == j)
+                                for j in chosen])
+            chosen, wts = chosen[first], count[first] / len(picks)
+            dsel = context_similarity(cb.S, ix.left[chosen], ix.right[chosen], tl, tr)
+        else:
+            delta = context_similarity(cb.S, ix.left[cand], ix.right[cand], tl, tr)
+            mismatch = np.abs(np.log(np.maximum(ix.duration[cand], 1e-6) / dur))
+            order = np.lexsort((np.arange(len(cand)), mismatch, -np.round(delta, 12)))[:n_best]
+            chosen, dsel = cand[order], delta[order]
+            wts = dsel / dsel.sum() if dsel.sum() > 0 else np.full(len(dsel), 1.0 / len(dsel))
         f0, f1 = int(bounds[k]), int(bounds[k + 1])
         if f1 > f0:
             tau = np.clip((times[f0:f1] - seg.start) / dur, 0.0, 1.0)
@@ -449,6 +476,11 @@ def synthesize_parameters(codebook, segments, *, n_best: int = 3, context: int =
                               [float(d) for d in dsel], (f0, f1)))
     for why, count in fell.items():
         notes.append(why + (f" ({count} tokens)" if count > 1 else ""))
+    if speech is not None and speech_only and n:
+        zs = speech.speech_coords(out)
+        if rest_silence:
+            zs = talker_silence(speech, segs, times, zs)
+        out = speech.from_coords(zs)
     smoothed, lam = smooth_trajectory(out, smoothing)
     if lam is None and smoothing not in (None, "off") and n < 5:
         notes.append(f"only {n} frames: not smoothed (a smoothing spline needs 5)")
@@ -460,8 +492,82 @@ def synthesize_parameters(codebook, segments, *, n_best: int = 3, context: int =
             notes.append(f"{clipped} parameter values clipped to +-{clamp_sd:g} sd")
     joins = np.unique(bounds[1:-1])
     joins = joins[(joins > 0) & (joins < n)]
-    settings = {"n_best": n_best, "context": C, "fps": float(fps), "clamp_sd": clamp_sd,
+    settings = {"n_best": n_best, "context": C, "fps": float(fps),
+                "clamp_sd": clamp_sd, "method": method,
+                "speech_only": bool(speech is not None and speech_only),
+                "rest_silence": bool(speech is not None and speech_only and rest_silence),
                 "smoothing": smoothing if isinstance(smoothing, (str, type(None))) else
                 float(smoothing), "exclude_sentences": list(exclude_sentences)}
     return SynthResult(times, smoothed, out, choices, notes, joins.astype(np.int64), float(fps),
                        int(cb.n_shape), ix.pose.copy(), lam, tuple(segs), settings)
+
+
+def talker_silence(speech, segs: list[Segment], times: np.ndarray, zs: np.ndarray
+                   ) -> np.ndarray:
+    """(n, d) ``zs`` (n, d) with the silence frames at the talker's own silence
+    (:meth:`core.synthesis.speech_space.SpeechSpace.silence_coords`: the average posture at
+    that distance before or after speech, the closed-mouth rest far from it), blended with
+    the units' values over the :data:`REST_RAMP` s next to a phone."""
+    from core.synthesis.speech_space import frame_labels, silence_distances
+
+    if not len(times):
+        return zs
+    fps = 1.0 / float(times[1] - times[0]) if len(times) > 1 else 25.0
+    lab = frame_labels(segs, len(times), fps, t0=float(times[0]))
+    sil = lab == 0
+    if not sil.any():
+        return zs
+    before, after, nxt, prv = silence_distances(lab)
+    target = speech.silence_coords(before, after, nxt, prv)
+    ramp = max(REST_RAMP * fps, 1e-9)
+    a = np.where(sil, np.clip((np.minimum(before, after) + 1.0) / ramp, 0.0, 1.0), 0.0)
+    return a[:, None] * target + (1.0 - a[:, None]) * zs
+
+
+def _search(cb, ix: _Index, segs, pad, C: int, allowed: np.ndarray, speech,
+            n_paths: int) -> list[list[int]]:
+    """``n_paths`` paths of one observation per target phone (:mod:`sentence_search`)."""
+    from core.synthesis.sentence_search import (CANDIDATES, W_DURATION, search_paths,
+                                                unit_boundaries)
+
+    if speech is None:
+        raise SynthError("the sentence-level search needs the codebook's speech space; "
+                         "rebuild the codebook (workbench codebook PROJECT)")
+    if not hasattr(ix, "bounds"):
+        ix.bounds = unit_boundaries(cb, speech)
+    from core.synthesis.sentence_search import W_POSITION, relative_positions
+
+    dmax = float(sum(2.0 / (i + 1.0) for i in range(1, C + 1))) or 1.0
+    if not hasattr(ix, "position"):
+        ix.position = relative_positions(cb)
+    target_pos = _positions(segs)
+    cands, costs = [], []
+    for k, seg in enumerate(segs):
+        used, _ = _fallback(cb, ix, seg.phone, allowed)
+        cand = ix.by_phone[used]
+        cand = cand[allowed[cand]]
+        tl = [ix.row.get(p, ix.P) for p in pad[k:k + C][::-1]]
+        tr = [ix.row.get(p, ix.P) for p in pad[k + C + 1:k + 2 * C + 1]]
+        delta = context_similarity(cb.S, ix.left[cand], ix.right[cand], tl, tr)
+        dur = max(seg.end - seg.start, 1e-6)
+        mismatch = np.abs(np.log(np.maximum(ix.duration[cand], 1e-6) / dur))
+        T = (1.0 - delta / dmax) + W_DURATION * mismatch \
+            + W_POSITION * np.abs(ix.position[cand] - target_pos[k])
+        keep = np.argsort(T, kind="stable")[:CANDIDATES]
+        cands.append(cand[keep])
+        costs.append(T[keep])
+    o = cb.observations
+    if not hasattr(ix, "sent_code"):
+        _, ix.sent_code = np.unique(o.sentence, return_inverse=True)
+    return search_paths(cands, costs, np.array([s.end - s.start for s in segs]),
+                        n_paths=n_paths, sentence=ix.sent_code, token=np.asarray(o.token),
+                        bounds=ix.bounds)
+
+
+def _positions(segs) -> np.ndarray:
+    """(G,) each phone's centre as a fraction of the utterance's speech (first phone's start
+    0, last phone's end 1; silences clipped to [0, 1])."""
+    speech = [g for g in segs if g.phone != SILENCE]
+    a, b = (speech[0].start, speech[-1].end) if speech else (segs[0].start, segs[-1].end)
+    c = np.array([(g.start + g.end) / 2 for g in segs])
+    return np.clip((c - a) / max(b - a, 1e-6), 0.0, 1.0)

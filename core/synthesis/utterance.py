@@ -129,10 +129,12 @@ def request_phones(request: dict, codebook, workdir) -> tuple:
     return segs, (Path(audio) if audio else None), source, label, sid
 
 
-def compute_utterance(request: dict, codebook, model, *, n_best: int = 3, context: int = 1,
+def compute_utterance(request: dict, codebook, model, *, n_best: int | None = None,
+                      context: int | None = None,
                       smoothing="gcv", gamma: float | None = None, fps: float | None = None,
                       size=None, workdir=None, composite: dict | None = None, progress=None,
-                      cancel=None) -> Utterance:
+                      cancel=None, method: str = "unit", selection: str = "search",
+                      predictor=None) -> Utterance:
     """Input -> phones -> parameters (Section 4) -> frames, off the GUI thread (no Qt).
 
     ``request``: ``{"mode": "text", "text", "lts"}``, ``{"mode": "phones", "phones", "audio"}``,
@@ -142,11 +144,16 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int = 3, contex
     ``composite``: ``{"directory": project store, "feather": px}`` puts the face into the
     talker's own video (:func:`core.synthesis.composite.talker_backdrop`: a held-out
     sentence's own recording, else a training sentence long enough), at each backdrop frame's
-    head pose; None renders the face on black.
+    head pose, with that frame's own non-speech part (head pose, blinks, lighting); None
+    renders the face on black. ``method``, ``selection``, ``predictor``:
+    :func:`core.synthesis.methods.synthesize`.
     """
     from core.media.progress import Reporter
     from core.synthesis.render import render_frames
-    from core.synthesis.unit_selection import SynthError, synthesize_parameters
+    import dataclasses as _dc
+
+    from core.synthesis.methods import synthesize
+    from core.synthesis.unit_selection import SynthError
 
     rep = Reporter(progress, cancel)
     workdir = Path(workdir or tempfile.mkdtemp(prefix="tfw-utt-"))
@@ -157,8 +164,9 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int = 3, contex
     video = request.get("video") if sid else None
     rep.step(0.12, "unit selection")
     cb = codebook if gamma is None else reweight_codebook(codebook, gamma)
-    res = synthesize_parameters(cb, segs, n_best=n_best, context=context, smoothing=smoothing,
-                                fps=fps, exclude_sentences=(sid,) if sid else ())
+    res = synthesize(cb, segs, method=method, selection=selection, n_best=n_best,
+                     context=context, smoothing=smoothing, fps=fps,
+                     exclude_sentences=(sid,) if sid else (), predictor=predictor)
     if len(res) == 0:
         raise SynthError("the utterance is shorter than one frame")
     end = 0.9 if video else 0.97
@@ -171,6 +179,7 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int = 3, contex
                              sentence=sid if sid in codebook.poses else None)
         bgs, pose = bd.for_frames(len(res))
         feather, backdrop = float(composite.get("feather", 3.0)), bd.sentence
+        res = _dc.replace(res, params=bd.own_motion(codebook, res.params))
     frames = np.stack(list(render_frames(model, res.params, n_shape=res.n_shape, pose=pose,
                                          size=size, background=bgs, feather=feather,
                                          progress=rep.sub(0.15, end).step, cancel=cancel)))

@@ -36,6 +36,8 @@ __all__ = ["TestDesign", "DesignError", "StimulusSpec", "DESIGN_CONDITIONS", "AU
 #: the conditions of each design, in the paper's table order.
 DESIGN_CONDITIONS = {"dscqs": ("unsmoothed", "smoothed"),
                      "naturalness": ("random", "N=1", "N=3", "N=5", "original")}
+#: conditions a naturalness test may add: the sentence-level search and the learned predictor.
+EXTRA_CONDITIONS = ("search", "learned")
 AUDIO = ("original", "festival")
 FACES = ("black", "video")
 #: ITU-R BT.500's five quality words, bottom (1) to top (50) of the slider.
@@ -126,7 +128,7 @@ def _known(design: str, c: str) -> bool:
         return True
     if design == "naturalness" and c.startswith("N="):
         return c[2:].isdigit() and int(c[2:]) >= 1
-    return False
+    return design == "naturalness" and c in EXTRA_CONDITIONS
 
 
 def plan_stimuli(design: TestDesign) -> list[StimulusSpec]:

@@ -116,11 +116,11 @@ def _frame_times(segs, fps: float) -> np.ndarray:
 
 
 def condition_trajectory(codebook, sentence: str, condition: str, design: TestDesign,
-                         segments=None) -> np.ndarray:
+                         segments=None, predictor=None) -> np.ndarray:
     """``(n, K)`` raw parameters of ``sentence`` in ``condition`` (module docstring).
 
     ``segments``: the target timing (Festival's for ``audio="festival"``); default the
-    sentence's own alignment."""
+    sentence's own alignment. ``predictor``: the project's learned predictor (``learned``)."""
     from core.synthesis.unit_selection import smooth_trajectory, synthesize_parameters
 
     cb, fps = codebook, float(design.fps)
@@ -138,7 +138,17 @@ def condition_trajectory(codebook, sentence: str, condition: str, design: TestDe
     if condition.startswith("N="):
         res = synthesize_parameters(cb, segs, n_best=int(condition[2:]), context=design.context,
                                     smoothing=design.smoothing, fps=fps,
-                                    exclude_sentences=(sentence,))
+                                    exclude_sentences=(sentence,), method="paper")
+        return np.asarray(res.params, float)
+    if condition in ("search", "learned"):
+        from core.synthesis.methods import synthesize
+
+        if condition == "learned" and predictor is None:
+            raise StimulusError("condition 'learned' needs the project's predictor: train it "
+                                "(workbench predictor PROJECT)")
+        res = synthesize(cb, segs, method="learned" if condition == "learned" else "unit",
+                         selection="search", context=design.context, smoothing=design.smoothing,
+                         fps=fps, exclude_sentences=(sentence,), predictor=predictor)
         return np.asarray(res.params, float)
     raise DesignError(f"unknown condition {condition!r}")
 
@@ -225,6 +235,9 @@ def render_stimuli(directory, name: str, *, crf: int = 20, feather: float = 3.0,
         raise StimulusError(f"{directory / 'codebook.npz'} changed since test {name!r} was "
                             "defined; define a new test for the new codebook")
     done, cache, still = [], {}, mean_pose(cb)
+    from core.synthesis.methods import project_predictor
+
+    predictor = project_predictor(directory, cb)[0]
     with tempfile.TemporaryDirectory(prefix="viewing-") as tmp, Project.open(directory) as p:
         for i, row in enumerate(sorted(todo, key=lambda r: (r.sentence, r.condition))):
             sub = rep.sub(i / max(len(todo), 1), (i + 1) / max(len(todo), 1))
@@ -241,11 +254,12 @@ def render_stimuli(directory, name: str, *, crf: int = 20, feather: float = 3.0,
                 cache[sid] = segs, audio, bd
             segs, audio, bd = cache[sid]
             x = condition_trajectory(cb, sid, row.condition, design,
-                                     segs if design.audio == "festival" else None)
+                                     segs if design.audio == "festival" else None, predictor)
             pose, bgs, blend = still, None, 0.0
             if bd is not None:
                 bgs, pose = bd.for_frames(len(x))
                 blend = feather
+                x = bd.own_motion(cb, x)
             frames = render_frames(model, x, n_shape=cb.n_shape, pose=pose, background=bgs,
                                    size=None if bgs is not None else inputs.size,
                                    feather=blend, cancel=cancel)

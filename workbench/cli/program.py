@@ -15,7 +15,8 @@ __all__ = ["build_parser", "run", "main"]
 COMMANDS = (models.add_train, models.add_model, models.add_scheme, project.add_sample,
             recordings.add_import, recordings.add_media, recordings.add_propose,
             recordings.add_split, synthesis.add_codebook, tracking.add_track,
-            synthesis.add_synth, avatar.add_avatar, faces.add_face, synthesis.add_eval,
+            synthesis.add_synth, synthesis.add_predictor, avatar.add_avatar, faces.add_face,
+            synthesis.add_eval,
             viewing.add_viewing_test, project.add_check, gui.add_gui, gui.add_audio)
 
 

@@ -85,12 +85,52 @@ def cmd_codebook(args) -> int:
           f"frames, {summary['observations']} observations, {summary['phonemes']} phonemes; "
           f"{summary['parameters']['shape']} shape + {summary['parameters']['appearance']} "
           f"appearance parameters; gamma {cb.gamma:.4g}")
+    if cb.speech is not None:
+        print(f"phonemes compared on the speech part: {cb.speech.n_speech} of "
+              f"{len(cb.speech.r2)} directions, those the phone context predicts at least "
+              f"{cb.speech.threshold:.0%} of (head pose, blinks and lighting left out)")
     for note in cb.notes:
         print(f"note: {note}")
     print((f"{'phoneme':<12}" + "".join(f"{'rank ' + str(r):<19}" for r in (1, 2, 3))).rstrip())
     for row in table:
         cells = "".join(f"{c['phone']:<4} {c['ipa']:<4} {c['score']:.3f}    " for c in row["ranks"])
         print(f"{row['phone']:<4} {row['ipa']:<7}{cells}".rstrip())
+    return 0
+
+
+def add_predictor(sub) -> None:
+    """``workbench predictor``."""
+    pr = sub.add_parser("predictor", help="train the learned sliding-window synthesiser "
+                        "(Taylor et al. 2017) on the codebook's training sentences and store "
+                        "it in the project (PROJECT/predictor.npz)")
+    pr.add_argument("project", help="a project folder with codebook.npz")
+    pr.add_argument("--epochs", type=int, default=60, help="at most this many epochs "
+                    "(training stops earlier when the validation error stops falling)")
+    pr.add_argument("--seed", type=int, default=0)
+    pr.add_argument("--json", action="store_true")
+    pr.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    pr.set_defaults(func=cmd_predictor)
+
+
+def cmd_predictor(args) -> int:
+    from core.synthesis import CodebookError
+    from core.synthesis.learned import PredictorError
+    from core.synthesis.methods import train_project_predictor
+
+    try:
+        pred, path = train_project_predictor(args.project, max_epochs=args.epochs,
+                                             seed=args.seed, progress=progress_bar(args))
+    except (CodebookError, PredictorError) as exc:
+        raise CommandError(str(exc)) from None
+    info = {"predictor": str(path), "parameters": pred.n_parameters,
+            "bytes": path.stat().st_size, **pred.info}
+    if args.json:
+        print(json.dumps(info, indent=1))
+        return 0
+    print(f"wrote {path}: {pred.n_parameters:,} weights ({path.stat().st_size / 1e6:.1f} MB), "
+          f"trained on {info['sentences']} sentences ({info['frames']} frames) in "
+          f"{info['train_seconds']:.0f} s, {info['epochs']} epochs, validation error "
+          f"{info['best_validation_mse']:.4f}")
     return 0
 
 
@@ -121,8 +161,17 @@ def add_synth(sub) -> None:
     sy.add_argument("--audio", metavar="WAV",
                     help="soundtrack: with --transcript (aligned) or --phones (as it is)")
     sy.add_argument("-o", "--output", required=True, metavar="OUT.mp4")
-    sy.add_argument("--n", type=int, default=3, help="N best examples blended (default 3)")
-    sy.add_argument("--context", type=int, default=1, help="context width C of Eq. 5 (default 1)")
+    sy.add_argument("--method", choices=("unit", "learned"), default="unit",
+                    help="unit selection from the codebook (default) or the learned "
+                         "sliding-window predictor (workbench predictor PROJECT trains it)")
+    sy.add_argument("--selection", choices=("search", "paper"), default="search",
+                    help="unit selection: plan the whole sentence (search, default: target and "
+                         "join costs, contiguous recorded units preferred) or the paper's "
+                         "phone-by-phone choice (Eq. 5)")
+    sy.add_argument("--n", type=int, help="N best examples (search: paths) blended "
+                    "(default 3 phone by phone, 5 paths for the search)")
+    sy.add_argument("--context", type=int, help="context width C of Eq. 5 (default 1 phone by "
+                    "phone, 2 for the search)")
     sy.add_argument("--smoothing", type=smoothing_arg, default="gcv",
                     help="gcv (default), off, or a spline weight lam (frames^3)")
     sy.add_argument("--csv", metavar="FILE", help="also write the parameter trajectory as CSV")
@@ -197,6 +246,7 @@ def cmd_synth(args) -> int:
                              context=args.context, smoothing=args.smoothing, csv_path=args.csv,
                              background=args.background, backdrop=args.backdrop,
                              on_black=args.on_black, feather=args.feather,
+                             method=args.method, selection=args.selection,
                              progress=progress_bar(args))
     except _synth_errors() as exc:
         raise CommandError(str(exc)) from None
@@ -207,6 +257,9 @@ def _synth_face(args) -> int:
     """``workbench synth --face NAME``: :func:`core.faces.make_face_video`."""
     from core.faces import make_face_video
 
+    if args.method != "unit" or args.selection != "search":
+        raise CommandError("--face speaks with unit selection by the sentence-level search; "
+                           "leave out --method and --selection")
     if args.background or args.backdrop or args.on_black:
         raise CommandError("--face composites into the face's own picture: leave out "
                            "--background, --backdrop and --on-black")
@@ -238,6 +291,8 @@ def add_eval(sub) -> None:
     ev.add_argument("--context", type=int, default=1)
     ev.add_argument("--smoothing", type=smoothing_arg, default="gcv")
     ev.add_argument("--seed", type=int, default=0, help="seed of the random baseline")
+    ev.add_argument("--no-search", action="store_true",
+                    help="leave out the sentence-level search's row")
     ev.add_argument("--json", action="store_true")
     ev.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(func=cmd_eval)
@@ -249,7 +304,7 @@ def cmd_eval(args) -> int:
     try:
         ev = evaluate_project(args.project, n_values=tuple(args.n), context=args.context,
                               smoothing=args.smoothing, seed=args.seed,
-                              progress=progress_bar(args))
+                              search=not args.no_search, progress=progress_bar(args))
     except (EvaluationError, CodebookError) as exc:
         raise CommandError(str(exc)) from None
     if args.json:
@@ -259,12 +314,20 @@ def cmd_eval(args) -> int:
     print(f"{s['held_out']} held-out sentences, codebook of {s['train_sentences']} training "
           f"sentences ({s['observations']} observations); context {s['context']}, smoothing "
           f"{s['smoothing']}; parameters in sd units, lm = lip landmark distance / mouth width")
+    if s.get("non_speech") == "neutral":
+        print("every row's non-speech part (head pose, blinks, lighting) at the talker's "
+              "neutral values; floor = the original's speech part (the best any method can "
+              "do); r_open = inner-lip opening correlation, lip_shape = lip error after "
+              "aligning the lips (mouth widths)")
     print(ev.table())
-    for n in args.n:
-        lost = [f"{b} on {m}" for b in ("random", "viseme", "dominance")
-                for m in ("rmse", "r", "lm") if not ev.beats(f"N={n}", b, m)]
-        print(f"N={n}: " + ("beats every baseline on RMSE, r and lm" if not lost
-                            else "does not beat " + ", ".join(lost)))
+    measures = [m for m in ("rmse", "r", "lm", "dtw", "r_open", "lip_shape")
+                if all(m in r for r in ev.rows.values())]
+    for name in [f"N={n}" for n in args.n] + [m for m in ("search", "learned")
+                                              if m in ev.rows]:
+        lost = [f"{b} on {m}" for b in ("random", "viseme", "dominance", "linear")
+                if b in ev.rows for m in measures if not ev.beats(name, b, m)]
+        print(f"{name}: " + (f"beats every baseline on {', '.join(measures)}" if not lost
+                             else "does not beat " + ", ".join(lost)))
     for note in ev.notes:
         print(f"note: {note}")
     return 0

@@ -59,6 +59,7 @@ from workbench.views.synthesis.export import ExportBar, ask_target, export_work
 from workbench.views.synthesis.faces import FacePicker, face_frames
 from workbench.views.synthesis.inputs import InputPanel, SettingsPanel
 from workbench.views.synthesis.loading import MODEL_FILE, NO_PROJECT_TEXT, NotReady
+from workbench.views.synthesis.method import MethodPicker
 from workbench.views.synthesis.playback import Playback
 from workbench.views.synthesis.results import ResultsPanel, notes_text
 
@@ -134,6 +135,8 @@ class SynthView(QtWidgets.QWidget):
         self.input_panel.setMaximumHeight(110)
         self.settings_panel = SettingsPanel()
         self.face_picker = FacePicker()
+        self.method_picker = MethodPicker()
+        self.predictor = None
         self.run_bar = RunBar()
         self.results = ResultsPanel()
         self.export_bar = ExportBar()
@@ -158,6 +161,7 @@ class SynthView(QtWidgets.QWidget):
         top = QtWidgets.QHBoxLayout()
         top.addWidget(self.input_panel, 3)
         right = QtWidgets.QVBoxLayout()
+        right.addWidget(self.method_picker)
         right.addWidget(self.settings_panel)
         right.addWidget(self.face_picker)
         right.addWidget(self.run_bar)
@@ -170,6 +174,9 @@ class SynthView(QtWidgets.QWidget):
         self.content.setEnabled(False)
 
         self.face_picker.addClicked.connect(lambda: self.add_face_dialog())
+        self.method_picker.trainClicked.connect(lambda: self.train_predictor())
+        self.method_picker.changed.connect(self._method_changed)
+        self._method_changed()
         self.input_panel.submitted.connect(lambda: self.synthesise())
         self.run_bar.synthesiseClicked.connect(lambda: self.synthesise())
         self.run_bar.started.connect(lambda _kind: self._update_buttons())
@@ -222,7 +229,59 @@ class SynthView(QtWidgets.QWidget):
                                       for s, sp in zip(cb.sentences, cb.splits) if sp == "test"])
         self.codebookChanged.emit(cb)
         self.list_faces()
+        self._load_predictor()
         return self._resolve_model()
+
+    def _method_changed(self) -> None:
+        """N and C at the chosen selection's defaults (:data:`core.synthesis.methods.
+        DEFAULTS`); the learned predictor has neither."""
+        from core.synthesis.methods import DEFAULTS
+
+        method, selection = self.method_picker.choice()
+        n, c = DEFAULTS[selection]
+        sp = self.settings_panel
+        sp.n_spin.setValue(n)
+        sp.c_spin.setValue(c)
+        for w in (sp.n_spin, sp.c_spin, sp.gamma_spin, sp.gamma_reset):
+            w.setEnabled(method == "unit")
+
+    def _load_predictor(self) -> None:
+        """The project's learned predictor, if trained on this codebook (the picker says)."""
+        from core.synthesis.methods import project_predictor
+
+        self.predictor, why = (None, None) if self.directory is None else \
+            project_predictor(self.directory, self.codebook)
+        if self.codebook is None or getattr(self.codebook, "speech", None) is None:
+            self.method_picker.set_predictor_state("(the codebook predates the speech space: "
+                                                   "rebuild it)", False)
+            self.method_picker.train_button.setEnabled(False)
+            return
+        self.method_picker.train_button.setEnabled(True)
+        if self.predictor is not None:
+            info = self.predictor.info
+            self.method_picker.set_predictor_state(
+                f"predictor: {info.get('sentences', '?')} sentences, "
+                f"{info.get('train_seconds', 0):.0f} s", True)
+        else:
+            self.method_picker.set_predictor_state(why or "no predictor yet", False)
+
+    def train_predictor(self):
+        """Train the learned predictor on the codebook in the background (job "predictor")."""
+        from core.synthesis.methods import train_project_predictor
+
+        if self.run_bar.busy() or self.directory is None or self.codebook is None:
+            self._say("Busy: wait for the running job or cancel it")
+            return None
+        directory = self.directory
+
+        def run(progress, cancel):
+            pred, path = train_project_predictor(directory, progress=progress, cancel=cancel)
+            return ("predictor", path, f"Trained the predictor on {pred.info['sentences']} "
+                    f"sentences in {pred.info['train_seconds']:.0f} s ({path.name})")
+
+        job = self.run_bar.start("predictor", run)
+        self._say("Training the predictor...")
+        return job
 
     def _data_changed(self, kinds) -> None:
         """The project changed (``Session.dataChanged``): a new codebook (Build, or
@@ -414,13 +473,16 @@ class SynthView(QtWidgets.QWidget):
         fps = float(base.settings.get("fps", 25.0))
         composite = {"directory": str(self.directory), "feather": 3.0} \
             if settings.get("backdrop") == "talker" and self.can_composite() else None
+        method, selection = self.method_picker.choice()
+        predictor = self.predictor
 
         def run(progress, cancel):
             utt = compute_utterance(request, cb, model, n_best=settings["n_best"],
                                     context=settings["context"],
                                     smoothing=settings["smoothing"], fps=fps, size=size,
                                     workdir=workdir, composite=composite, progress=progress,
-                                    cancel=cancel)
+                                    cancel=cancel, method=method, selection=selection,
+                                    predictor=predictor)
             utt.codebook = base
             utt.face_frames, utt.face_name = None, None
             if face is not None:
@@ -463,6 +525,10 @@ class SynthView(QtWidgets.QWidget):
                 self.show_frame(self.frame)
                 self._say(f"Face {name}: {len(frames)} frames")
                 self.faceRendered.emit(name)
+        elif kind == "predictor":
+            self._load_predictor()
+            self._say(result[2])
+            self.method_picker.set_choice("learned")
         else:
             kind, path, text = result
             self._say(text)
@@ -474,6 +540,8 @@ class SynthView(QtWidgets.QWidget):
             self.synthesisFailed.emit(message)
         elif kind == "face":
             self._error(f"The face could not be rendered: {message}")
+        elif kind == "predictor":
+            self._error(f"Training the predictor failed: {message}")
         else:
             self._error(f"Export ({kind}) failed: {message}")
             self.exportFailed.emit(kind, message)
