@@ -72,3 +72,48 @@ def baseline_tracker_module() -> types.ModuleType:
 def baseline_fitter(model, **kw):
     """An old ``AAMFitter(model, **kw)``."""
     return baseline_fitting().AAMFitter(model, **kw)
+
+
+def baseline_core() -> Path:
+    """A folder holding ``core/`` exactly as at :data:`BASELINE_COMMIT` (``git archive``,
+    cached in the temporary folder): put it first on ``sys.path`` of a subprocess to run a
+    benchmark (or a tracking run with its worker processes, which inherit ``sys.path``) on
+    today's code."""
+    import io
+    import shutil
+    import tarfile
+    import tempfile
+    root = Path(tempfile.gettempdir()) / f"workbench-baseline-core-{BASELINE_COMMIT[:10]}"
+    if (root / "core" / "__init__.py").is_file():
+        return root
+    partial = root.with_name(root.name + ".partial")
+    shutil.rmtree(partial, ignore_errors=True)
+    data = subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", BASELINE_COMMIT,
+                           "core"], capture_output=True, check=True).stdout
+    with tarfile.open(fileobj=io.BytesIO(data)) as tar:
+        tar.extractall(partial, filter="data")
+    shutil.rmtree(root, ignore_errors=True)
+    partial.rename(root)
+    return root
+
+
+def run_with_core(core_root: Path | None, module: str, args: list[str],
+                  timeout: float = 7200) -> list[dict]:
+    """Run ``python -m module args`` in a subprocess whose ``core`` package comes from
+    ``core_root`` (None: this checkout); returns the JSON lines it printed."""
+    import json
+    import os
+    boot = ("import sys, runpy; "
+            + (f"sys.path.insert(0, {str(core_root)!r}); " if core_root else "")
+            + f"sys.argv = [{module!r}] + {args!r}; "
+            + f"runpy.run_module({module!r}, run_name='__main__')")
+    run = subprocess.run([sys.executable, "-c", boot], cwd=str(ROOT), capture_output=True,
+                         text=True, timeout=timeout, env=dict(os.environ))
+    if run.returncode != 0:
+        raise RuntimeError(f"{module} {args} failed: {run.stderr.strip()[-800:]}")
+    out = []
+    for line in run.stdout.splitlines():
+        line = line.strip()
+        if line.startswith("{"):
+            out.append(json.loads(line))
+    return out

@@ -27,6 +27,13 @@ Run from the repository root: ``python -m bench.bench_fit_real``. Prints JSON li
   percentile errors are lower (``goal_met``: speedup >= 10 and both lower); ``vs_workbench``
   gives the same for every workbench variant.
 
+* ``fit_real_<algorithm>_<kind>_vs_today`` (issue #23): this checkout's fitter against today's
+  (``core/fitting`` at :data:`bench._fit_baseline.BASELINE_COMMIT`, loaded from git), same
+  defaults, same frames and starts, timed interleaved fit by fit over ``PASSES`` passes:
+  both medians, ``ratio`` = today's median / the new median (``fits_per_s`` ratio), both
+  errors and the largest landmark difference between the two (goal: project-out >= 3x,
+  simultaneous >= 2.5x, errors equal or lower).
+
 Every fitting line has: median ms per fit over ``passes`` passes over the 40 starts,
 ``fits_per_s``, ``mean_iters``, and the point error against the hand landmarks in pixels:
 ``err_all_mean`` / ``err_all_p95`` over all 68 points and ``err_lips_mean`` / ``err_lips_p95``
@@ -147,6 +154,49 @@ def _workbench(model, images, starts, truths, algorithm: str, **settings) -> tup
     return secs, extra, finals
 
 
+def _versus_today(model, images, starts, truths, algorithm: str, kind: str) -> dict:
+    """Today's fitter and this one, timed interleaved (module docstring)."""
+    from bench._fit_baseline import BASELINE_COMMIT, baseline_fitter
+    from core.fitting import AAMFitter
+
+    old, new = baseline_fitter(model, algorithm=algorithm), AAMFitter(model, algorithm=algorithm)
+    r_old = [old.fit(im, s0) for im, s0 in zip(images, starts)]
+    r_new = [new.fit(im, s0) for im, s0 in zip(images, starts)]
+    t_old, t_new = [], []
+    for _ in range(PASSES):
+        for im, s0 in zip(images, starts):
+            t0 = time.perf_counter()
+            old.fit(im, s0)
+            t1 = time.perf_counter()
+            new.fit(im, s0)
+            t_new.append(time.perf_counter() - t1)
+            t_old.append(t1 - t0)
+    e_old = errors(np.stack([r.landmarks for r in r_old]), truths)
+    e_new = errors(np.stack([r.landmarks for r in r_new]), truths)
+    m_old, m_new = float(np.median(t_old)), float(np.median(t_new))
+    it_old = float(np.mean([r.n_iters for r in r_old]))
+    it_new = float(np.mean([r.n_iters for r in r_new]))
+    goal = 3.0 if algorithm == "project-out" else 2.5
+    fig = {"name": f"fit_real_{algorithm}_{kind}_vs_today", "unit": "ms",
+           "median": round(1e3 * m_new, 4), "median_today": round(1e3 * m_old, 4),
+           "fits_per_s": round(1 / m_new, 1), "fits_per_s_today": round(1 / m_old, 1),
+           "ratio": round(m_old / m_new, 2), "mean_iters": round(it_new, 2),
+           "mean_iters_today": round(it_old, 2),
+           "ms_per_iter": round(1e3 * m_new / max(it_new, 1e-9), 4),
+           "ms_per_iter_today": round(1e3 * m_old / max(it_old, 1e-9), 4),
+           "err": e_new, "err_today": e_old,
+           "max_landmark_diff_px": float(max(np.abs(a.landmarks - b.landmarks).max()
+                                             for a, b in zip(r_old, r_new))),
+           "errors_equal_or_lower": bool(e_new["err_all_mean"] <= e_old["err_all_mean"]
+                                         and e_new["err_all_p95"] <= e_old["err_all_p95"]),
+           "goal": f"ratio >= {goal}, errors equal or lower",
+           "goal_met": bool(m_old / m_new >= goal and e_new["err_all_mean"] <= e_old[
+               "err_all_mean"] and e_new["err_all_p95"] <= e_old["err_all_p95"]),
+           "today": BASELINE_COMMIT[:10], "runs": len(t_new), "load_avg_1min": _load()}
+    print(json.dumps(fig), flush=True)
+    return fig
+
+
 def _menpofit(model, training, images, truths, starts_by_kind) -> dict:
     """One run of bench/menpofit_baseline.py on the same data (all algorithms and kinds)."""
     if not BASELINE_PYTHON.exists():
@@ -227,6 +277,11 @@ def main() -> None:
                       "frames": len(keep)}), flush=True)
     from core.fitting import ALGORITHMS
 
+    for a in ALGORITHMS:
+        for k in KINDS:
+            _versus_today(model, images, starts[k], truths, a, k)
+    if "--vs-today-only" in os.sys.argv:
+        return
     variants = [(a, a, {}) for a in ALGORITHMS] + [
         (f"{a}-additive", a, {"_update": "additive"}) for a in ("project-out", "simultaneous")]
     ours: dict[tuple[str, str], dict] = {}

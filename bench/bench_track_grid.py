@@ -15,6 +15,14 @@ frame of each of 80 training clips outside sample_data/grid-s1-reference, accept
 * ``track_grid_dask_local_2_workers``: every clip, a Dask LocalCluster of 2 single-threaded
   worker processes started for the run (skipped when distributed is missing).
 
+``python -m bench.bench_track_grid --compare [--subset N] [--all]`` (issue #23) measures
+today's code (``core/`` at :data:`bench._fit_baseline.BASELINE_COMMIT`, run in a subprocess
+with that ``core`` first on ``sys.path``; its worker processes inherit it) against this
+checkout's, both with 2 workers, in the same run: ``track_grid_compare_subset`` on the first
+``--subset`` (default 60) clips, baseline and new interleaved twice; with ``--all`` also
+``track_grid_compare_all`` on all 390 clips (once each: minutes). Each has both runs' fps,
+flagged frames and the ratio new / baseline.
+
 Each figure: ``median`` = wall seconds of the tracking phase, ``fps`` (frames / those
 seconds), ``wall_seconds`` of the whole run (planning, threshold learning, start-up included),
 ``threshold_seconds`` (the learning before tracking), ``fps_ratio_vs_1_worker`` (against the
@@ -95,8 +103,56 @@ def _report(name: str, s: dict, base_fps: float | None, **extra) -> None:
            load_avg_1min=round(os.getloadavg()[0], 2), **extra)
 
 
+def _one(argv: list[str]) -> None:
+    """One run (``--one TAG --workers W [--subset N]``) with whatever ``core`` is imported."""
+    import core.fitting.fitter as fitter_module
+    tag = argv[argv.index("--one") + 1]
+    workers = int(argv[argv.index("--workers") + 1])
+    root = _project()
+    from core.store import Project
+    with Project.open(root) as p:
+        names = [m.name for m in p.media()]
+    if "--subset" in argv:
+        names = names[: int(argv[argv.index("--subset") + 1])]
+    s = _run(root, tag, media=names, workers=workers)
+    _report(f"track_grid_{tag}", s, None, clips=len(names), core=fitter_module.__file__)
+
+
+def _compare(argv: list[str]) -> None:
+    from bench._fit_baseline import BASELINE_COMMIT, baseline_core, run_with_core
+    old_core = baseline_core()
+    subset = int(argv[argv.index("--subset") + 1]) if "--subset" in argv else 60
+    plans = [("subset", ["--subset", str(subset)], 2)]
+    if "--all" in argv:
+        plans.append(("all", [], 1))
+    for label, extra, repeats in plans:
+        runs = {"baseline": [], "new": []}
+        for _ in range(repeats):
+            for kind, core_root in (("baseline", old_core), ("new", None)):
+                out = run_with_core(core_root, "bench.bench_track_grid",
+                                    ["--one", f"{kind}-{label}", "--workers", "2"] + extra)
+                runs[kind].append(out[-1])
+        med = {k: float(sorted(r["fps"] for r in v)[len(v) // 2]) for k, v in runs.items()}
+        flagged = {k: [r["flagged_frames"] for r in v] for k, v in runs.items()}
+        print(json.dumps({
+            "name": f"track_grid_compare_{label}", "unit": "frames/s", "workers": 2,
+            "clips": runs["new"][0]["media"], "frames": runs["new"][0]["frames"],
+            "baseline_commit": BASELINE_COMMIT[:10], "fps_baseline": [r["fps"] for r in
+                                                                       runs["baseline"]],
+            "fps_new": [r["fps"] for r in runs["new"]], "median_fps_baseline": med["baseline"],
+            "median_fps_new": med["new"], "ratio": round(med["new"] / med["baseline"], 3),
+            "flagged_baseline": flagged["baseline"], "flagged_new": flagged["new"],
+            "flagged_no_more": max(flagged["new"]) <= min(flagged["baseline"]),
+            "goal": "ratio >= 2.5, flagged frames no more than the baseline's",
+            "load_avg_1min": round(os.getloadavg()[0], 2)}), flush=True)
+
+
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
+    if "--one" in argv:
+        return _one(argv)
+    if "--compare" in argv:
+        return _compare(argv)
     subset = int(argv[argv.index("--subset") + 1]) if "--subset" in argv else 40
     root = _project()
     from core.store import Project

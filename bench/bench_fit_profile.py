@@ -1,0 +1,362 @@
+"""Where the time of one fitting iteration and of one tracked frame goes (issue #23), each part
+beside its arithmetic lower bound for the model's size, today's code beside this checkout's.
+
+Run from the repository root: ``python -m bench.bench_fit_profile``. Data: the GRID s1 model of
+:func:`bench.grid_fixture.grid_training_project` (80 dlib frames of 80 clips, 21 shape / 41
+appearance modes, 9,415 reference pixels) on the reference frames of
+``sample_data/grid-s1-reference`` (their hand points as the state a part is timed at), and
+for the tracked frame clips of ``/work/shared/grid-s1`` (GRID corpus, Cooke et al. 2006, CC BY
+4.0) tracked with the default :class:`core.tracking.TrackSettings`. Prints JSON lines:
+
+* ``profile_machine``: this core's measured single-thread rates, from which every bound is
+  computed: ``gflops`` (float32 GEMM 384^3, in cache), ``gemv_gbps`` (float32 GEMV over a
+  4 MB matrix, the rate a bandwidth-bound product runs at), ``call_us`` (one numpy call on a
+  tiny array: the floor of any part made of numpy calls).
+* ``profile_iteration_<algorithm>_level<k>``: one iteration at pyramid level k, split into
+  ``warp`` (pixel positions from the shape + bilinear sampling), ``residual`` (minus the mean
+  appearance, its norm), ``projection`` (project-out: the product with ``[R; A]``, the
+  increment and the appearance fit that the reported residual needs; simultaneous: ``A e0``),
+  for the simultaneous algorithm ``template_gradient``, ``sd_times`` (``SD^T e0``),
+  ``hessian`` (from the precomputed quadratic forms) and ``solve``; ``composition`` (the
+  composed warp's projections onto the basis, one product with the precomputed tensor),
+  ``update`` (similarity re-estimation and shape coefficients) and ``checks`` (limits, the new
+  shape, its largest vertex move). Each part: ``us`` (median), ``bound_us`` = max(flops /
+  gflops, bytes / gemv_gbps) for the part's arithmetic at this model's size, ``x_bound``.
+  ``iteration_us``: one whole iteration measured as ``(fit(max_iters=K) - fit(max_iters=0)) /
+  K`` with a one-level fitter (``eps=0``, so every fit runs K iterations) at level 0 (the
+  issue's setting: one level, 20 iterations), beside today's (``iteration_us_today``) timed
+  interleaved; ``ratio`` and ``x_bound`` (goal: within 4x of the bound).
+* ``profile_fit``: the per-fit parts outside the iterations (set-up: crop, grey conversion,
+  pyramid, start projection; final residual; the RGB appearance parameters ``q``).
+* ``profile_tracked_frame``: one tracked frame of a GRID clip, split into ``decode``
+  (``VideoReader.frame``, sequential), ``grey`` (for the flow), ``flow`` (forward-backward
+  Lucas-Kanade), ``fit`` (the tracker's fit from the flow's start: ``fit_no_worse``),
+  ``checks`` (residual, Mahalanobis, jump), ``q``, ``store_writes`` (one 75-frame chunk's
+  ``set_many_landmarks`` + ``add_track``, per frame) and ``inter_process`` (pickling the task
+  and its summary, per frame: frames are decoded in the worker, never sent), today's fit
+  beside the new one.
+"""
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import shutil
+import tempfile
+import time
+
+import numpy as np
+
+from bench._fit_baseline import BASELINE_COMMIT, baseline_fitter
+
+K_ITERS = 20
+
+
+def _med(fn, n: int = 300, warmup: int = 10) -> float:
+    for _ in range(warmup):
+        fn()
+    ts = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts))
+
+
+def machine() -> dict:
+    from core.fitting.blas import single_threaded_blas
+    with single_threaded_blas():
+        a = np.random.default_rng(0).random((384, 384), dtype=np.float32)
+        gemm = _med(lambda: a @ a, 30, 3)
+        big = np.random.default_rng(1).random((64, 16384), dtype=np.float32)
+        v = np.ones(16384, np.float32)
+        gemv = _med(lambda: big @ v, 200)
+        tiny = np.ones(4)
+        call = _med(lambda: np.add(tiny, tiny), 2000)
+    return {"gflops": 2 * 384 ** 3 / gemm / 1e9, "gemv_gbps": big.nbytes / gemv / 1e9,
+            "call_us": call * 1e6}
+
+
+def _bound_us(mach: dict, flops: float, nbytes: float) -> float:
+    return 1e6 * max(flops / (mach["gflops"] * 1e9), nbytes / (mach["gemv_gbps"] * 1e9))
+
+
+def _part(mach, us, flops, nbytes) -> dict:
+    b = _bound_us(mach, flops, nbytes)
+    return {"us": round(us, 2), "bound_us": round(b, 3), "x_bound": round(us / b, 1),
+            "flops": int(flops), "bytes": int(nbytes)}
+
+
+def _load() -> float:
+    return round(os.getloadavg()[0], 2)
+
+
+def iteration_parts(mach, fitter, k: int, img, S) -> dict:
+    """Time each part of one iteration of ``fitter`` at level ``k`` (level image ``img``, level
+    shape ``S``), the same statements as ``AAMFitter._fit_level_fast``."""
+    lev = fitter.levels[k]
+    n_pix, nq, m, n = lev.n_pixels, lev.n_params, lev.n_appearance, lev.n_points
+    kk = lev.n_shape
+    sample, A0 = lev.sampler.sample, lev.A0
+    e0 = sample(img, S) - A0
+    out = {}
+    out["warp"] = _part(mach, 1e6 * _med(lambda: sample(img, S)),
+                        n_pix * (8 + 12), n_pix * (8 + 4 + 16) + lev.sampler.n_runs * 64)
+    def resid():
+        e = e0.copy()
+        e -= A0
+        return float(np.dot(e, e))
+    out["residual"] = _part(mach, 1e6 * _med(resid), 3 * n_pix, 3 * 4 * n_pix)
+    po = fitter.algorithm == "project-out"
+    P = lev.RA if po else lev.A
+    out["projection"] = _part(mach, 1e6 * _med(lambda: P @ e0), 2 * P.size, 4 * P.size)
+    lam = (lev.A @ e0).astype(np.float64)
+    if not po:
+        g = lev.template_gradient(lam)
+        H, Cm = lev.hessian_terms(lam, g)
+        out["template_gradient"] = _part(mach, 1e6 * _med(lambda: lev.template_gradient(lam)),
+                                         2 * lev.G_flat.size, 4 * lev.G_flat.size)
+        out["sd_times"] = _part(mach, 1e6 * _med(lambda: lev.sd_times(g, e0)),
+                                2 * lev.J_T.size + 2 * n_pix, 4 * lev.J_T.size + 12 * n_pix)
+        sz = lev.K2.size + lev.L.size
+        out["hessian"] = _part(mach, 1e6 * _med(lambda: lev.hessian_terms(lam, g)), 2 * sz,
+                               4 * sz)
+        out["solve"] = _part(mach, 1e6 * _med(
+            lambda: np.linalg.solve(H - Cm.T @ Cm, Cm.T @ lam)),
+            2 * m * nq * nq + nq ** 3 / 1.5, 8 * (nq * nq + m * nq))
+    dc = np.full(nq, 1e-3)
+    caug = np.r_[1.0, np.zeros(kk)]
+    B = 2 * nq * nq
+
+    def composition():
+        X = caug @ lev.TTB
+        return X[B:] - X[:B].reshape(2 * nq, nq) @ dc
+    z = composition()
+    out["composition"] = _part(mach, 1e6 * _med(composition), 2 * lev.TTB.size + 2 * B,
+                               8 * lev.TTB.size)
+    Zc = np.empty((5, kk))
+    Zc[2:] = lev.shape_Gu.T
+    sim2 = lev.sim2
+    c = np.zeros(kk)
+
+    def update():
+        a = (sim2 @ z).tolist()
+        m1, t1 = 1.0 + 0j, 0j
+        for _ in range(2):
+            w = 1.0 / m1
+            wt = w * t1
+            t1 += m1 * complex(a[2] * w.real, a[3] * w.imag + wt.real * 0)
+            m1 *= complex(1.0 + a[0] * 1e-3, a[1] * 1e-3)
+        Zc[:2] = z.reshape(2, nq)[:, 4:]
+        np.dot(np.array((1.0, 0.0, 0.0, 0.0, 1.0)), Zc, out=c)
+    out["update"] = _part(mach, 1e6 * _med(update), 2 * sim2.size + 10 * kk + 100,
+                          8 * (sim2.size + 5 * kk))
+    lim = 3 * lev.shape_sd
+
+    def checks():
+        np.minimum(np.maximum(c, -lim, out=c), lim, out=c)
+        S_next = ((lev.s0_Qs @ caug).view(np.complex128) * (1 + 0j) + 0j).view(
+            np.float64).reshape(-1, 2)
+        return float(np.abs(S_next - S).max())
+    out["checks"] = _part(mach, 1e6 * _med(checks), 2 * lev.s0_Qs.size + 6 * n,
+                          8 * lev.s0_Qs.size)
+    total = sum(p["us"] for p in out.values())
+    bound = sum(p["bound_us"] for p in out.values())
+    return {"parts": out, "sum_of_parts_us": round(total, 1), "bound_us": round(bound, 2),
+            "n_pixels": n_pix, "n_params": nq, "n_appearance": m, "n_shape": kk}
+
+
+def iteration_time(model, algorithm: str, images, starts, **kw) -> dict:
+    """Per-iteration time at level 0 of a one-level fitter that always runs K iterations, new
+    and today's interleaved."""
+    from core.fitting import AAMFitter
+    new = AAMFitter(model, algorithm=algorithm, n_levels=1, eps=0.0, **kw)
+    old = baseline_fitter(model, algorithm=algorithm, n_levels=1, eps=0.0, **kw)
+    per = {"new": [], "today": []}
+    for _ in range(3):
+        for im, s0 in zip(images, starts):
+            for key, f in (("today", old), ("new", new)):
+                t0 = time.perf_counter()
+                f.fit(im, s0, max_iters=0)
+                t1 = time.perf_counter()
+                r = f.fit(im, s0, max_iters=K_ITERS)
+                t2 = time.perf_counter()
+                if r.n_iters == K_ITERS:
+                    per[key].append(((t2 - t1) - (t1 - t0)) / K_ITERS)
+    return {k: float(np.median(v)) for k, v in per.items()}
+
+
+def main() -> None:
+    from bench.bench_fit_real import face_box_start, reference_frames
+    from bench.grid_fixture import FixtureUnavailable, grid_dir, grid_training_project
+    from core.fitting import AAMFitter
+    from core.fitting.blas import single_threaded_blas
+    from core.fitting.fitter import _features
+    from core.store import Project
+
+    if not grid_dir().is_dir():
+        print(json.dumps({"name": "profile", "skipped": "GRID s1 clips not found"}))
+        return
+    try:
+        path = grid_training_project(80)
+    except FixtureUnavailable as exc:
+        print(json.dumps({"name": "profile", "skipped": str(exc)}))
+        return
+    with Project.open(path) as project:
+        model = project.load_model(1)
+    mach = machine()
+    print(json.dumps({"name": "profile_machine", **{k: round(v, 3) for k, v in mach.items()},
+                      "load_avg_1min": _load()}), flush=True)
+    frames = reference_frames()[:20]
+    images = [f["image"] for f in frames]
+    starts = [face_box_start(model, im) for im in images]
+    keep = [i for i, s in enumerate(starts) if s is not None][:10]
+    images, starts = [images[i] for i in keep], [starts[i] for i in keep]
+    truth = frames[keep[0]]["truth"]
+    crop = (slice(0, images[0].shape[0]), slice(0, images[0].shape[1]))
+    for algorithm in ("project-out", "simultaneous"):
+        f = AAMFitter(model, algorithm=algorithm)
+        with single_threaded_blas():
+            it = iteration_time(model, algorithm, images, starts)
+            for k in range(f.n_levels):
+                z = 2.0 ** k
+                img = _features(images[0][crop], True)
+                for _ in range(k):
+                    h2, w2 = img.shape[0] // 2, img.shape[1] // 2
+                    import cv2
+                    img = cv2.resize(np.ascontiguousarray(img[:2 * h2, :2 * w2]), (w2, h2),
+                                     interpolation=cv2.INTER_AREA)
+                S = (truth + 0.5) / z - 0.5
+                parts = iteration_parts(mach, f, k, img, S)
+                fig = {"name": f"profile_iteration_{algorithm}_level{k}", "unit": "us",
+                       "algorithm": algorithm, "level": k, **parts}
+                if k == 0:
+                    us, us_old = 1e6 * it["new"], 1e6 * it["today"]
+                    fig.update(iteration_us=round(us, 1), iteration_us_today=round(us_old, 1),
+                               ratio=round(us_old / us, 2),
+                               x_bound=round(us / parts["bound_us"], 2),
+                               x_bound_today=round(us_old / parts["bound_us"], 2),
+                               goal="iteration within 4x of the bound",
+                               goal_met=bool(us <= 4 * parts["bound_us"]),
+                               measured_as=f"(fit(max_iters={K_ITERS}) - fit(max_iters=0)) / "
+                                           f"{K_ITERS}, one level, eps=0",
+                               today=BASELINE_COMMIT[:10])
+                fig["load_avg_1min"] = _load()
+                print(json.dumps(fig), flush=True)
+    # --- per fit, outside the iterations ----------------------------------------------------
+    f = AAMFitter(model)
+    old = baseline_fitter(model)
+    im, s0 = images[0], frames[keep[0]]["truth"]
+    r = f.fit(im, s0)
+    lev = f.levels[0]
+    fit0 = _med(lambda: f.fit(im, s0, max_iters=0), 200)
+    fit0_old = _med(lambda: old.fit(im, s0, max_iters=0), 200)
+    img = _features(im, True)
+    fin = _med(lambda: f._final_error(lev, img, r.landmarks), 300)
+    qq = _med(lambda: f._appearance_q(im, r.landmarks), 200)
+    comp = f._app_components
+    print(json.dumps({
+        "name": "profile_fit", "unit": "us",
+        "fit_0_iterations_us": round(1e6 * fit0, 1), "fit_0_iterations_us_today": round(
+            1e6 * fit0_old, 1),
+        "final_residual_us": round(1e6 * fin, 1),
+        "final_residual_bound_us": round(_bound_us(mach, 2 * lev.A.size, 4 * lev.A.size), 2),
+        "q_us": round(1e6 * qq, 1),
+        "q_bound_us": round(_bound_us(mach, 2 * comp.size, 4 * comp.size), 2),
+        "note": "fit(max_iters=0) = crop, grey conversion, pyramid, start projection at both "
+                "levels, final residual; q is computed on first access of FitResult.q now "
+                "(today: in every fit)", "load_avg_1min": _load()}), flush=True)
+    tracked_frame(mach, model)
+
+
+def tracked_frame(mach, model) -> None:
+    """The parts of one tracked frame (module docstring)."""
+    from bench._fit_baseline import baseline_tracker_module
+    from bench.grid_fixture import grid_dir
+    from core.media import VideoReader
+    from core.store import Project
+    from core.tracking import Tracker, TrackSettings
+    from core.tracking.tracker import fit_no_worse
+
+    clip = sorted(grid_dir().glob("*.mpg"))[12]
+    s = TrackSettings()
+    tracker = Tracker(model, s)
+    old_fitter = baseline_fitter(model, algorithm=s.algorithm, n_levels=s.n_levels,
+                                 max_iters=s.max_iters, eps=s.eps, n_shape=s.n_shape(model))
+    old_fnw = baseline_tracker_module().fit_no_worse
+    t_dec = []
+    with VideoReader(clip) as r:
+        n = len(r)
+        for i in range(n):
+            t0 = time.perf_counter()
+            r.frame(i)
+            t_dec.append(time.perf_counter() - t0)
+        frames = [r.frame(i) for i in range(n)]
+    res = tracker.track(frames)
+    import cv2
+    greys = [cv2.cvtColor(f, cv2.COLOR_RGB2GRAY) for f in frames]
+    parts = {"decode": float(np.median(t_dec))}
+    parts["grey"] = _med(lambda: cv2.cvtColor(frames[5], cv2.COLOR_RGB2GRAY), 200)
+    t_flow, t_fit, t_fit_old, t_chk, t_q = [], [], [], [], []
+    for i in range(1, n):
+        prev = res.landmarks[i - 1]
+        t0 = time.perf_counter()
+        begin = tracker._flow(greys[i - 1], greys[i], prev)
+        t1 = time.perf_counter()
+        fr = fit_no_worse(tracker.fitter, frames[i], begin)
+        t2 = time.perf_counter()
+        tracker._assess(fr, prev, True)
+        t3 = time.perf_counter()
+        fr.q
+        t4 = time.perf_counter()
+        fo = old_fnw(old_fitter, frames[i], begin)
+        t5 = time.perf_counter()
+        t_flow.append(t1 - t0)
+        t_fit.append(t2 - t1)
+        t_chk.append(t3 - t2)
+        t_q.append(t4 - t3)
+        t_fit_old.append(t5 - t4)
+        del fo
+    parts.update(flow=float(np.median(t_flow)), fit=float(np.median(t_fit)),
+                 checks=float(np.median(t_chk)), q=float(np.median(t_q)))
+    # store writes: a fresh project with this clip, one chunk's landmarks and track row
+    tmp = tempfile.mkdtemp(prefix="bench-profile-store-")
+    try:
+        with Project.create(os.path.join(tmp, "p")) as p:
+            m = p.add_video(clip, clip.stem)
+            lm = res.landmarks
+            t0 = time.perf_counter()
+            p.set_many_landmarks(((m.id, int(f), q) for f, q in zip(res.frames, lm)),
+                                 provenance="predicted", scheme="ibug68", source="track:bench")
+            row = p.add_model(model, "bench")
+            t1 = time.perf_counter()
+            p.add_track(m, res.arrays(), model=row, settings={"bench": True})
+            t2 = time.perf_counter()
+        parts["store_writes"] = ((t1 - t0) + (t2 - t1)) / n
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    task = ("/some/project", 1, s.to_dict(), tracker.thresholds.to_dict(), clip.stem, 0, n,
+            None, None, ({}, res.landmarks[0]))
+    summary = {"media": clip.stem, "frames": n, "seconds": 1.0, "flagged": {"x": 1},
+               "chunks": [[0, n]], "track_ids": [1]}
+    ipc = _med(lambda: pickle.loads(pickle.dumps(task)) and pickle.loads(pickle.dumps(summary)),
+               300)
+    parts["inter_process"] = ipc / n
+    total = sum(parts.values())
+    fit_old = float(np.median(t_fit_old))
+    total_old = total - parts["fit"] - parts["q"] + fit_old      # today: q inside every fit
+    fig = {"name": "profile_tracked_frame", "unit": "ms", "clip": clip.stem, "frames": n,
+           **{f"{k}_ms": round(1e3 * v, 3) for k, v in parts.items()},
+           "fit_today_ms": round(1e3 * fit_old, 3),
+           "frame_ms": round(1e3 * total, 3), "frame_ms_today": round(1e3 * total_old, 3),
+           "ratio": round(total_old / total, 2),
+           "ipc_bytes_per_task": len(pickle.dumps(task)) + len(pickle.dumps(summary)),
+           "note": "frames are decoded in the worker (core.tracking.tracks._Frames): no frame "
+                   "crosses a process boundary; flagged frames add a retry, a re-detection "
+                   "and re-initialisation fits (not in this clean clip)",
+           "load_avg_1min": _load()}
+    print(json.dumps(fig), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,106 @@
+"""The faster fitter of issue #23 gives today's results: the precomputed warp maps sample
+exactly what ``PiecewiseAffineWarp.to_base`` samples, and every algorithm ends where the fitter
+of :data:`bench._fit_baseline.BASELINE_COMMIT` ends (same landmarks, errors, iterations and
+parameters within float32 rounding), with and without fixed points; ``FitResult.q`` (now
+computed on first access) is the model's appearance projection. Speed is measured in
+``bench/bench_fit_profile.py``, ``bench/bench_fit.py`` and ``bench/bench_fit_real.py``,
+never here."""
+from __future__ import annotations
+
+import subprocess
+
+import numpy as np
+import pytest
+
+from core.fitting import AAMFitter
+from core.fitting.fitter import _features
+from core.model import FaceModel
+from core.sample import astronaut_face, perturbed_set
+from core.shape import Similarity
+
+ALGOS = ("project-out", "simultaneous", "alternating")
+
+
+@pytest.fixture(scope="module")
+def data():
+    image, shape, scheme = astronaut_face()
+    images, shapes = perturbed_set(image, shape, n=30, seed=3)
+    model = FaceModel.train(images, shapes, scheme=scheme)
+    test_images, test_shapes = perturbed_set(image, shape, n=4, seed=99)
+    rng = np.random.default_rng(5)
+    starts = []
+    for gt in test_shapes:
+        c = gt.mean(axis=0)
+        T = Similarity(1 + rng.uniform(-0.04, 0.04), np.radians(rng.uniform(-4, 4)))
+        starts.append(T.apply(gt - c) + c + rng.uniform(-3, 3, 2))
+    return model, test_images, test_shapes, starts
+
+
+@pytest.fixture(scope="module")
+def baseline():
+    import sys
+    from pathlib import Path
+    root = str(Path(__file__).resolve().parents[1])
+    if root not in sys.path:
+        sys.path.insert(0, root)
+    try:
+        from bench._fit_baseline import baseline_fitting
+        return baseline_fitting()
+    except (subprocess.CalledProcessError, FileNotFoundError, OSError) as exc:
+        pytest.skip(f"today's fitter not available from git: {exc}")
+
+
+def test_sampler_is_bit_identical_to_to_base(data):
+    model, imgs, gts, _ = data
+    f = AAMFitter(model, n_levels=2)
+    rng = np.random.default_rng(0)
+    for k, lev in enumerate(f.levels):
+        img = _features(imgs[0], True)
+        for _ in range(3):
+            S = (gts[0] + rng.normal(0, 2.0, gts[0].shape)) * 0.5 ** k
+            np.testing.assert_array_equal(lev.sampler.sample(img, S), lev.warp.to_base(img, S))
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+@pytest.mark.parametrize("n_levels", [1, 2])
+def test_same_fits_as_todays_fitter(data, baseline, algo, n_levels):
+    model, imgs, _, starts = data
+    new = AAMFitter(model, algorithm=algo, n_levels=n_levels)
+    old = baseline.AAMFitter(model, algorithm=algo, n_levels=n_levels)
+    for img, s0 in zip(imgs, starts):
+        a, b = new.fit(img, s0), old.fit(img, s0)
+        assert a.level_iters == b.level_iters and a.converged == b.converged
+        np.testing.assert_allclose(a.landmarks, b.landmarks, atol=2e-3)
+        np.testing.assert_allclose(a.errors, b.errors, rtol=1e-3, atol=1e-3)
+        np.testing.assert_allclose(a.p, b.p, atol=1e-3 * np.abs(b.p).max() + 1e-6)
+        np.testing.assert_allclose(a.q, b.q, rtol=1e-4, atol=1e-4)
+        assert abs(a.pose.scale - b.pose.scale) < 1e-5 * b.pose.scale
+        assert abs(a.pose.rotation - b.pose.rotation) < 1e-5
+
+
+def test_same_fits_with_fixed_points_and_capped_iterations(data, baseline):
+    model, imgs, gts, starts = data
+    new, old = AAMFitter(model), baseline.AAMFitter(model)
+    mask = np.zeros(model.n_points, bool)
+    mask[[48, 54, 57]] = True
+    for img, gt, s0 in zip(imgs, gts, starts):
+        for kw in ({"fixed": (mask, gt)}, {"max_iters": 0}, {"max_iters": 3}):
+            a, b = new.fit(img, s0, **kw), old.fit(img, s0, **kw)
+            np.testing.assert_allclose(a.landmarks, b.landmarks, atol=2e-3)
+            np.testing.assert_allclose(a.errors, b.errors, rtol=1e-3, atol=1e-3)
+
+
+def test_lazy_q_is_the_appearance_projection(data):
+    model, imgs, _, starts = data
+    r = AAMFitter(model).fit(imgs[1], starts[1])
+    assert r._q is None                                 # not computed until asked for
+    np.testing.assert_allclose(r.q, model.appearance.project(imgs[1], r.landmarks), atol=1e-5)
+    assert r.q is r.q                                   # computed once
+
+
+def test_a_diverging_start_still_stops(data):
+    model, imgs, gts, _ = data
+    far = gts[0] * 3.0 + 500.0                           # way off and far too big
+    r = AAMFitter(model).fit(imgs[0], far)
+    assert not r.converged
+    assert len(r.errors) == r.n_iters + 1
