@@ -93,7 +93,8 @@ def _extent(model, params: np.ndarray, n_shape: int, poses: np.ndarray) -> tuple
 
 def render_frames(model, params: np.ndarray, *, n_shape: int | None = None, pose=None,
                   background=None, size: tuple[int, int] | None = None, feather: float = 0.0,
-                  progress: ProgressFn | None = None, cancel: CancelFn | None = None
+                  progress: ProgressFn | None = None, cancel: CancelFn | None = None,
+                  renderer: str = "whole-face", region=None, samples=None
                   ) -> Iterator[np.ndarray]:
     """Yield one ``(H, W, 3)`` uint8 frame per row of ``params`` (n, K) raw ``(p, q)``.
 
@@ -109,6 +110,11 @@ def render_frames(model, params: np.ndarray, *, n_shape: int | None = None, pose
     size : ``(H, W)`` without a background (default: the landmarks' extent).
     feather : with a background, the blend's soft edge in pixels
         (:func:`core.synthesis.composite.feather_alpha`; 0 pastes the face hard).
+    renderer : ``"whole-face"`` (the face replaced), or with a background ``"mouth"`` /
+        ``"mouth-model"``: only the speech ``region`` (:mod:`core.synthesis.mouth_region`;
+        None: from the model alone) replaced, with the recorded ``samples``' detail
+        (:mod:`core.synthesis.mouth_samples`; ``mouth`` only) (:mod:`core.synthesis.
+        mouth_render`). Without a background every renderer draws the whole face.
     """
     params = np.asarray(params, dtype=float)
     k = model.shape.n_modes if n_shape is None else int(n_shape)
@@ -122,6 +128,16 @@ def render_frames(model, params: np.ndarray, *, n_shape: int | None = None, pose
     bgs = background_frames(background, n) if background is not None else None
     if bgs is None and size is None:
         size = _extent(model, params, k, poses)
+    if bgs is not None and renderer != "whole-face":
+        from core.synthesis.mouth_region import region_for
+        from core.synthesis.mouth_render import check_renderer, render_region_frames
+
+        check_renderer(renderer)
+        yield from render_region_frames(
+            model, params, poses, bgs, region if region is not None else region_for(model),
+            n_shape=k, samples=samples if renderer == "mouth" else None,
+            feather=feather if feather > 0 else 3.0, progress=progress, cancel=cancel)
+        return
     from core.model.face_model import _rgb
     from core.synthesis.evaluation import landmark_track
 
