@@ -43,6 +43,9 @@ def open_project_dir(path: str | Path):
 class MainWindow(QtWidgets.QMainWindow):
     def __init__(self, project=None):
         super().__init__()
+        from workbench import file_dialogs
+
+        file_dialogs.install()  # every file dialog picks icons by name: none opens the store
         self.setWindowTitle("Talking-face workbench")
         self.resize(1200, 800)
         self.session = Session(self)
@@ -460,6 +463,9 @@ def run_gui(project: str | None, screenshot_dir: str | None = None, frame: int |
             and not os.environ.get("QT_QPA_PLATFORM"):
         os.environ["QT_QPA_PLATFORM"] = "offscreen"  # screenshots need no display
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
+    from workbench import file_dialogs
+
+    file_dialogs.install()          # before any dialog: none may read project.sqlite's files
     app.setOrganizationName(ORG)
     app.setApplicationName(APP)
     pg.setConfigOptions(antialias=True, imageAxisOrder="row-major")

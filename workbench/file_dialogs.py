@@ -53,6 +53,8 @@ def _dialog(parent, caption, directory, filt, mode, accept, options):
     dlg.setAcceptMode(accept)
     if options is not None:
         dlg.setOptions(options)
+    # a platform's native dialog (GTK's, in this process) sniffs files' contents as well
+    dlg.setOption(QtWidgets.QFileDialog.Option.DontUseNativeDialog, True)
     if mode == _Mode.Directory:
         dlg.setOption(QtWidgets.QFileDialog.Option.ShowDirsOnly, True)
     return dlg
@@ -103,8 +105,11 @@ def get_existing_directory(*args, **kwargs) -> str:
 
 
 def install() -> None:
-    """Make ``QFileDialog``'s static functions these (idempotent), for every caller."""
+    """Make ``QFileDialog``'s static functions these, for every caller (only the first call
+    does anything)."""
     cls = QtWidgets.QFileDialog
+    if _ORIGINAL:                   # once: a later call must not undo a caller's own patch
+        return
     for name, fn in (("getOpenFileName", get_open_file_name),
                      ("getOpenFileNames", get_open_file_names),
                      ("getSaveFileName", get_save_file_name),

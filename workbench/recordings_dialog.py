@@ -15,6 +15,7 @@ from PySide6 import QtCore, QtWidgets
 
 from workbench import file_dialogs
 from workbench.jobs import Job, JobBar
+from workbench.table_fit import fit_columns, set_cell
 
 __all__ = ["ImportRecordingsDialog", "VIDEO_FILTER"]
 
@@ -22,6 +23,10 @@ __all__ = ["ImportRecordingsDialog", "VIDEO_FILTER"]
 VIDEO_FILTER = ("Video (*.mp4 *.m4v *.mov *.mpg *.mpeg *.avi *.mkv *.webm *.ts *.mts *.m2ts "
                 "*.wmv *.flv *.3gp *.ogv *.dv *.vob);;All files (*)")
 COLUMNS = ("Recording", "Video", "Audio", "Alignment or transcript", "What will happen")
+COLUMN_TIPS = ("The recording's name in the project (the file stem)", "The video file",
+               "The video's sound track (needed to align a transcript)",
+               "The phone file, word times (.align) or transcript (.txt) found beside it",
+               "What Import will do with it, and why")
 
 
 def _scan(paths, transcripts):
@@ -91,9 +96,12 @@ class ImportRecordingsDialog(QtWidgets.QDialog):
         lay.addLayout(row)
         self.table = QtWidgets.QTableWidget(0, len(COLUMNS))
         self.table.setHorizontalHeaderLabels(COLUMNS)
+        for j, tip in enumerate(COLUMN_TIPS):
+            self.table.horizontalHeaderItem(j).setToolTip(tip)
         self.table.horizontalHeader().setStretchLastSection(True)
         self.table.horizontalHeader().setMinimumSectionSize(60)
         self.table.setWordWrap(False)
+        fit_columns(self.table)              # every header whole, before any row too
         self.table.setEditTriggers(QtWidgets.QAbstractItemView.EditTrigger.NoEditTriggers)
         lay.addWidget(self.table, 1)
         self.summary = QtWidgets.QLabel("Add video files or a folder of recordings.")
@@ -171,8 +179,8 @@ class ImportRecordingsDialog(QtWidgets.QDialog):
                         else f"not imported: {problem}")
             cells = (r.name, r.video.name, audio, r.speech.name if r.speech else "-", plan)
             for j, text in enumerate(cells):
-                self.table.setItem(i, j, QtWidgets.QTableWidgetItem(text))
-        self.table.resizeColumnsToContents()
+                set_cell(self.table, i, j, text)
+        fit_columns(self.table)
         kinds = [r.kind for r in self.recordings]
         self.summary.setText(
             f"{len(rows)} recordings: {kinds.count('phones')} with phones, "

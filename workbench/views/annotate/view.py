@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6 import QtCore, QtWidgets
+from PySide6 import QtCore, QtGui, QtWidgets
 
 from core.shape import get_scheme
 from workbench.commands import LandmarkState, SetLandmarksCommand, state_of
@@ -54,6 +54,7 @@ class AnnotateView(QtWidgets.QWidget):
         session.landmarksChanged.connect(self._on_landmarks)
         session.projectChanged.connect(self._on_project)
         session.dataChanged.connect(self._data_changed)
+        session.modelChanged.connect(self._model_changed)
         loader.frameReady.connect(self._on_frame_ready)
         loader.failed.connect(self._on_load_failed)
         self.first_shape.placed.connect(self._on_first_shape)
@@ -158,14 +159,60 @@ class AnnotateView(QtWidgets.QWidget):
         self._fill_media()
 
     def _fill_media(self) -> None:
-        self.media_box.clear()
+        """The media list: each media's frames, held out, and a track the current model did
+        not make (stale: an older model's; partly tracked), with what is true as its tooltip.
+        Rebuilt only when an entry changed (a poll during tracking leaves an open list be)."""
         p = self.session.project
-        for m in ([] if p is None else p.media()):
-            held = " held out" if (m.attributes or {}).get("split") == "test" else ""
-            self.media_box.addItem(f"{m.name} ({m.n_frames} frames{held})", m.id)
+        media = [] if p is None else p.media()
+        states = self.track_states(media)
+        items = []
+        for m in media:
+            extra = " held out" if (m.attributes or {}).get("split") == "test" else ""
+            st = states.get(m.name)
+            mark = {"stale": "stale track", "partial": "partly tracked"}.get(
+                getattr(st, "state", ""), "")
+            extra += f", {mark}" if mark else ""
+            tip = f"{m.name}: {st.describe()}" if st is not None else ""
+            items.append((f"{m.name} ({m.n_frames} frames{extra})", m.id, tip, bool(mark)))
+        role = QtCore.Qt.ItemDataRole
+        box = self.media_box
+        shown = [(box.itemText(i), box.itemData(i), box.itemData(i, role.ToolTipRole) or "",
+                  box.itemData(i, role.ForegroundRole) is not None) for i in range(box.count())]
+        if shown != items:
+            with QtCore.QSignalBlocker(box):
+                box.clear()
+                for text, mid, tip, marked in items:
+                    box.addItem(text, mid)
+                    i = box.count() - 1
+                    if tip:
+                        box.setItemData(i, tip, role.ToolTipRole)
+                    if marked:
+                        box.setItemData(i, QtGui.QBrush(QtGui.QColor(200, 110, 0)),
+                                        role.ForegroundRole)
         m = self.session.media
         if m is not None and self.media_box.findData(m.id) >= 0:
             self.media_box.setCurrentIndex(self.media_box.findData(m.id))
+
+    def track_states(self, media=None) -> dict:
+        """``core.store.provenance.track_states`` of the media (default all) against the
+        current model (the latest stored when the session has none); {} without a model."""
+        p = self.session.project
+        if p is None:
+            return {}
+        row = self.session.model_row
+        models = [row] if row is not None else p.models()
+        if not models:
+            return {}
+        from core.store.provenance import track_states
+
+        try:
+            return track_states(p, models[-1].id, media)
+        except Exception:                    # a closed or damaged store: no marks
+            return {}
+
+    def _model_changed(self, _model) -> None:
+        if self.session.project is not None:
+            self._fill_media()
 
     def _data_changed(self, kinds) -> None:
         """Media imported, renamed or removed, or landmarks added (``workbench propose``,
@@ -173,8 +220,8 @@ class AnnotateView(QtWidgets.QWidget):
         p, m = self.session.project, self.session.media
         if p is None:
             return
-        if "media" in kinds:
-            self._fill_media()
+        if set(kinds) & {"media", "tracks", "model"}:
+            self._fill_media()                      # names, frames, stale marks
             if m is not None and self.media_box.findData(m.id) < 0:   # removed meanwhile
                 media = p.media()
                 self.session.set_media(media[0] if media else None)

@@ -34,6 +34,7 @@ from workbench.jobs import error_text
 from workbench.views.codebook.builder import CODEBOOK_FILE, CodebookBuilder
 from workbench.views.codebook.controls import ControlBar
 from workbench.views.codebook.heatmap import HeatmapPanel, PairPlot, viseme_order
+from workbench.views.codebook.left_out import CodebookInfo
 from workbench.views.codebook.navigation import (phone_frames, read_thumbnails, sentence_text,
                                                  sentence_tiers)
 from workbench.views.codebook.phoneme_panel import PhonemePanel, RankTable
@@ -134,6 +135,9 @@ class CodebookView(QtWidgets.QWidget):
 
         lay = QtWidgets.QVBoxLayout(self)
         lay.addWidget(self.controls)
+        self.info = CodebookInfo()            # what it left out and why; the part compared
+        self.info.retrackRequested.connect(self.retrack)
+        lay.addWidget(self.info)
         self.message = QtWidgets.QLabel(NO_PROJECT_TEXT, wordWrap=True,
                                         alignment=QtCore.Qt.AlignmentFlag.AlignCenter)
         self.message.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
@@ -217,6 +221,44 @@ class CodebookView(QtWidgets.QWidget):
         if "codebook" in kinds and path is not None and not self.is_building() \
                 and _stamp(path) != self._shown_stamp:
             self.load()
+        elif set(kinds) & {"tracks", "model"} and self.codebook is not None:
+            self.info.set_codebook(self.codebook, self.tracked_since())
+
+    def tracked_since(self) -> int:
+        """How many of the recordings the shown codebook left out for want of a current track
+        (stale, untracked, partly tracked) the current model has tracked since."""
+        names = self.info.retrack_names()
+        p = self.session.project
+        if not names or p is None:
+            return 0
+        row = self.session.model_row
+        models = [row] if row is not None else p.models()
+        if not models:
+            return 0
+        from core.store.provenance import track_states
+
+        try:
+            known = {m.name for m in p.media()}
+            states = track_states(p, models[-1].id, [n for n in names if n in known])
+        except Exception:                    # a closed or damaged store: claim nothing
+            return 0
+        return sum(st.state == "current" for st in states.values())
+
+    def retrack(self, names=None):
+        """Track all... with ``names`` (default the left-out ones re-tracking brings in)
+        checked; when it finishes the line counts them as tracked since."""
+        from workbench.views.track.track_all import TrackAllDialog
+
+        if self.session.project is None:
+            return None
+        names = self.info.retrack_names() if names is None else list(names)
+        dlg = TrackAllDialog(self.session, names, parent=self)
+        dlg.tracked.connect(lambda _s: (self.session.poll_changes(), self.info.set_codebook(
+            self.codebook, self.tracked_since()) if self.codebook is not None else None))
+        dlg.setAttribute(QtCore.Qt.WidgetAttribute.WA_DeleteOnClose)
+        self.track_all_dialog = dlg
+        dlg.open()
+        return dlg
 
     def set_codebook(self, codebook, message: str = "", path=None) -> None:
         """Show ``codebook`` (a core.synthesis.Codebook), or ``message`` when it is None."""
@@ -227,6 +269,9 @@ class CodebookView(QtWidgets.QWidget):
         self.message.setText(message)
         self.message.setVisible(codebook is None)
         self.content.setVisible(codebook is not None)
+        self.info.set_codebook(codebook)
+        if codebook is not None:
+            self.info.set_codebook(codebook, self.tracked_since())
         self.controls.set_parameters(self.parameter_names())
         if codebook is None:
             self.codebookChanged.emit(None)
@@ -510,6 +555,12 @@ class CodebookView(QtWidgets.QWidget):
     def shutdown(self, timeout_ms: int = 15000) -> None:
         """Cancel a running build and wait for its thread (before the window closes)."""
         self.builder.shutdown(timeout_ms)
+        dlg = getattr(self, "track_all_dialog", None)
+        if dlg is not None:
+            try:
+                dlg.shutdown(timeout_ms)
+            except RuntimeError:            # already deleted
+                pass
 
     # ------------------------------------------------------------------ status
     def _say(self, text: str) -> None:

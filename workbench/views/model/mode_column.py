@@ -35,7 +35,7 @@ class ModeColumn(QtWidgets.QScrollArea):
         body = QtWidgets.QWidget()
         grid = QtWidgets.QGridLayout(body)
         grid.setContentsMargins(2, 2, 2, 2)
-        self.sliders, self.labels = [], []
+        self.sliders, self.labels, self.speech = [], [], []
         for i, frac in enumerate(explained):
             name = QtWidgets.QLabel(f"{self.prefix}{i + 1}")
             name.setToolTip(f"{100 * frac:.1f}% of the variance")
@@ -48,12 +48,28 @@ class ModeColumn(QtWidgets.QScrollArea):
             value.setMinimumWidth(value.fontMetrics().horizontalAdvance("+3.00 sd") + 4)
             s.valueChanged.connect(lambda v, i=i: self._moved(i, v))
             s.sliderPressed.connect(lambda i=i: self.selected.emit(i))
-            for j, w in enumerate((name, s, value)):
+            share = QtWidgets.QLabel("")
+            share.setMinimumWidth(share.fontMetrics().horizontalAdvance("speech 100%") + 4)
+            for j, w in enumerate((name, s, value, share)):
                 grid.addWidget(w, i, j)
             self.sliders.append(s)
             self.labels.append(value)
+            self.speech.append(share)
         grid.setRowStretch(len(self.sliders), 1)
         self.setWidget(body)
+
+    def set_speech(self, shares, tooltip: str = "") -> None:
+        """Each mode's share of speech ("speech 79%") beside its slider, or none (None)."""
+        for i, label in enumerate(self.speech):
+            if shares is None or i >= len(shares):
+                label.setText("")
+                label.setToolTip("")
+            else:
+                label.setText(f"speech {100 * float(shares[i]):.0f}%")
+                label.setToolTip(tooltip)
+
+    def speech_texts(self) -> list[str]:
+        return [label.text() for label in self.speech]
 
     @staticmethod
     def format(sd: float) -> str:

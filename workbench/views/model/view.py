@@ -87,6 +87,11 @@ class ModelView(QtWidgets.QWidget):
         self._anim_phase, self._anim_restore = 0, 0.0
         self._build()
         session.modelChanged.connect(self.set_model)
+        session.projectChanged.connect(self.refresh_speech)
+        if hasattr(session, "dataChanged"):
+            session.dataChanged.connect(
+                lambda kinds: self.refresh_speech() if set(kinds) & {"codebook", "model"}
+                else None)
         self.set_model(session.model)
 
     # ------------------------------------------------------------------ layout
@@ -152,6 +157,9 @@ class ModelView(QtWidgets.QWidget):
                                           ("Appearance modes", self.app_column))):
             cl.addWidget(QtWidgets.QLabel(f"<b>{title}</b>"), 0, j)
             cl.addWidget(col, 1, j)
+        self.speech_note = QtWidgets.QLabel("", wordWrap=True)
+        self.speech_note.setStyleSheet("color: grey;")
+        cl.addWidget(self.speech_note, 2, 0, 1, 2)
         self.shape_column.valueChanged.connect(lambda i, v: self._slider_moved("shape", i, v))
         self.app_column.valueChanged.connect(lambda i, v: self._slider_moved("appearance", i, v))
         self.shape_column.selected.connect(lambda i: self._slider_pressed("shape", i))
@@ -214,6 +222,7 @@ class ModelView(QtWidgets.QWidget):
             [[(v, str(v)) for v in [1, *range(step, n + 1, step)] if v <= n]])
         self.plot.setXRange(0.4, n + 0.6)
         self.plot.setYRange(0, 100 * Y_HEADROOM, padding=0)
+        self.refresh_speech()
         h, w = model.appearance.warp.mask.shape
         k = self.display_scale
         pad = int(round(0.12 * max(h, w) * k))
@@ -222,6 +231,23 @@ class ModelView(QtWidgets.QWidget):
         self.out_shape = (int(round(h * k)) + 2 * pad, int(round(w * k)) + 2 * pad)
         self.redraw()
         self.vb.setRange(QtCore.QRectF(0, 0, self.out_shape[1], self.out_shape[0]), padding=0.02)
+
+    def refresh_speech(self) -> None:
+        """Each mode's share of speech beside its slider, from the project's codebook when it
+        was built on this model (:func:`.speech_share.speech_shares`), else a note why not."""
+        from workbench.views.model.speech_share import SHARE_TOOLTIP, speech_shares
+
+        p = getattr(self.session, "project", None)
+        try:
+            shape, app, note = speech_shares(None if p is None else p.directory, self.model,
+                                             getattr(self.session, "model_row", None))
+        except Exception as exc:            # an unreadable codebook is a note, never a crash
+            shape, app, note = None, None, f"no share of speech: {exc}"
+        self.speech_share = (shape, app)
+        self.shape_column.set_speech(shape, SHARE_TOOLTIP)
+        self.app_column.set_speech(app, SHARE_TOOLTIP)
+        self.speech_note.setText(note)
+        self.speech_note.setToolTip(SHARE_TOOLTIP if shape is not None else "")
 
     def parameters(self) -> tuple[np.ndarray, np.ndarray]:
         """(shape, appearance) parameters in sd units, as the sliders show them."""

@@ -13,6 +13,7 @@ from __future__ import annotations
 from PySide6 import QtCore, QtWidgets
 
 from workbench.jobs import Job, JobBar
+from workbench.table_fit import fit_columns
 
 __all__ = ["TrackAllDialog", "COLUMNS"]
 
@@ -107,9 +108,11 @@ class TrackAllDialog(QtWidgets.QDialog):
             it.setFlags(it.flags() | QtCore.Qt.ItemFlag.ItemIsUserCheckable)
             it.setCheckState(_UNCHECKED)
             self.table.setItem(i, 0, it)
-            self.table.setItem(i, 1, QtWidgets.QTableWidgetItem(self.states[m.name].describe()))
+            state = QtWidgets.QTableWidgetItem(self.states[m.name].describe())
+            state.setToolTip(state.text())
+            self.table.setItem(i, 1, state)
             self.table.setItem(i, 2, QtWidgets.QTableWidgetItem(""))
-        self.table.resizeColumnsToContents()
+        fit_columns(self.table, cap=420)
         stale = sum(s.state != "current" for s in self.states.values())
         self.summary.setText(f"{len(media)} recordings, {stale} not tracked by the current "
                              f"model (id {mid}).")
@@ -201,6 +204,7 @@ class TrackAllDialog(QtWidgets.QDialog):
         self.states = track_states(p, mid, list(self.states))
         for name, st in self.states.items():
             self.table.item(self._row(name), 1).setText(st.describe())
+            self.table.item(self._row(name), 1).setToolTip(st.describe())
 
     def shutdown(self, timeout_ms: int = 10000) -> None:
         self.jobs.shutdown(timeout_ms)

@@ -83,6 +83,12 @@ class TrackView(AnnotateView):
         self.suggestions.setToolTip("The frames most worth review (numbered from 1, as the "
                                     "frame counter), most suspicious first (score: largest "
                                     "value / threshold); click to go there")
+        # long reasons wrap within the side panel (never cut off), each whole in its tooltip
+        self.suggestions.setWordWrap(True)
+        self.suggestions.setTextElideMode(QtCore.Qt.TextElideMode.ElideNone)
+        self.suggestions.setResizeMode(QtWidgets.QListView.ResizeMode.Adjust)
+        self.suggestions.setHorizontalScrollBarPolicy(
+            QtCore.Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
         self.suggestions.itemClicked.connect(self._go_to_suggestion)
         self.suggestions.itemActivated.connect(self._go_to_suggestion)
         side = QtWidgets.QWidget()
@@ -107,7 +113,7 @@ class TrackView(AnnotateView):
     def _fill_suggestions(self) -> None:
         self.suggestions.clear()
         if self.arrays is None:
-            it = QtWidgets.QListWidgetItem("(track the media: the frames most\nworth review "
+            it = QtWidgets.QListWidgetItem("(track the media: the frames most worth review "
                                            "are listed here)")
             it.setFlags(QtCore.Qt.ItemFlag.NoItemFlags)
             self.suggestions.addItem(it)
@@ -115,6 +121,8 @@ class TrackView(AnnotateView):
         for frame, why, score in tracker.suggest_frames(self.arrays, k=SUGGESTIONS, min_gap=3):
             # frame numbers as the frame counter shows them: from 1
             it = QtWidgets.QListWidgetItem(f"{frame + 1}: {why} ({score:.2f})")
+            it.setToolTip(f"Frame {frame + 1}: {why}; score {score:.2f} (largest value / "
+                          "threshold); click to go there")
             it.setData(QtCore.Qt.ItemDataRole.UserRole, frame)
             self.suggestions.addItem(it)
 
