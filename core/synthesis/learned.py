@@ -33,6 +33,7 @@ from core.speech.phones import VISEMES
 from core.synthesis.speech_space import frame_labels, phone_context_features, ridge_fit
 
 __all__ = ["Predictor", "PredictorError", "train_predictor", "train_linear", "predict_frames",
+           "fit_network",
            "INPUT_FRAMES", "OUTPUT_FRAMES", "HIDDEN", "FORMAT"]
 
 FORMAT = "talking-face-workbench sliding-window predictor"
@@ -223,11 +224,6 @@ def train_predictor(codebook, *, input_frames: int = INPUT_FRAMES,
                     cancel: CancelFn | None = None) -> Predictor:
     """Train the sliding-window network on the codebook's training sentences (module
     docstring). ``progress`` reports each epoch; ``cancel`` stops between epochs."""
-    import warnings
-
-    from sklearn.exceptions import ConvergenceWarning
-    from sklearn.neural_network import MLPRegressor
-
     rep, t0 = Reporter(progress, cancel), time.perf_counter()
     ids = _train_sentences(codebook)
     rng = np.random.default_rng(seed)
@@ -238,6 +234,34 @@ def train_predictor(codebook, *, input_frames: int = INPUT_FRAMES,
     rich = features == "rich"
     X, Y = _training_data(codebook, fit, input_frames, output_frames, rich)
     Xv, Yv = _training_data(codebook, val, input_frames, output_frames, rich)
+    W, b, (xm, xs, ym, ys), history, best = fit_network(X, Y, Xv, Yv, hidden=hidden,
+                                                        alpha=alpha, max_epochs=max_epochs,
+                                                        seed=seed, reporter=rep)
+    info = {"sentences": len(ids), "validation_sentences": len(val), "frames": len(X),
+            "epochs": len(history), "validation_mse": history, "best_validation_mse": best,
+            "hidden": list(hidden), "alpha": alpha,
+            "train_seconds": round(time.perf_counter() - t0, 2)}
+    rep.step(1.0, f"trained in {info['train_seconds']} s")
+    return Predictor([w.astype(np.float32) for w in W], [v.astype(np.float32) for v in b],
+                     xm.astype(np.float32), xs.astype(np.float32), ym, ys,
+                     codebook.speech.n_speech, input_frames, output_frames, "mlp", info,
+                     "rich" if rich else "phones")
+
+
+def fit_network(X: np.ndarray, Y: np.ndarray, Xv: np.ndarray, Yv: np.ndarray, *,
+                hidden=HIDDEN, alpha: float = ALPHA, max_epochs: int = 60, seed: int = 0,
+                reporter: Reporter | None = None, patience: int = 6):
+    """The network of :func:`train_predictor` fitted to any inputs ``X`` (n, d_in) and targets
+    ``Y`` (n, d_out), early-stopped on ``(Xv, Yv)``: ``(weights, biases, (x_mean, x_sd,
+    y_mean, y_sd), validation history, best validation error)`` (standardised units).
+    Shared by the phone-window predictor and the acoustic one
+    (:mod:`core.synthesis.acoustic`)."""
+    import warnings
+
+    from sklearn.exceptions import ConvergenceWarning
+    from sklearn.neural_network import MLPRegressor
+
+    rep = reporter or Reporter(None, None)
     xm, xs = X.mean(0), X.std(0) + 1e-3
     ym, ys = Y.mean(0), Y.std(0) + 1e-6
     Xn, Yn = ((X - xm) / xs).astype(np.float32), ((Y - ym) / ys).astype(np.float32)
@@ -259,18 +283,10 @@ def train_predictor(codebook, *, input_frames: int = INPUT_FRAMES,
             best_state = ([w.copy() for w in net.coefs_], [b.copy() for b in net.intercepts_])
         else:
             stall += 1
-            if stall >= 6:
+            if stall >= patience:
                 break
     W, b = best_state
-    info = {"sentences": len(ids), "validation_sentences": len(val), "frames": len(X),
-            "epochs": len(history), "validation_mse": history, "best_validation_mse": best,
-            "hidden": list(hidden), "alpha": alpha,
-            "train_seconds": round(time.perf_counter() - t0, 2)}
-    rep.step(1.0, f"trained in {info['train_seconds']} s")
-    return Predictor([w.astype(np.float32) for w in W], [v.astype(np.float32) for v in b],
-                     xm.astype(np.float32), xs.astype(np.float32), ym, ys,
-                     codebook.speech.n_speech, input_frames, output_frames, "mlp", info,
-                     "rich" if rich else "phones")
+    return W, b, (xm, xs, ym, ys), history, best
 
 
 def predict_frames(predictor: Predictor, codebook, segments, times: np.ndarray,
@@ -299,6 +315,8 @@ def synthesize_learned(predictor: Predictor, codebook, segments, *, fps: float =
     sp = codebook.speech
     zs = predict_frames(predictor, codebook, segs, times, fps) if n else \
         np.zeros((0, sp.n_speech))
+    if clamp_sd is not None:          # the speech coordinates have unit variance in training
+        zs = np.clip(zs, -float(clamp_sd), float(clamp_sd))
     if rest_silence and n:
         zs = talker_silence(sp, segs, times, zs)
     out = sp.from_coords(zs) if n else np.zeros((0, len(codebook.scale)))
