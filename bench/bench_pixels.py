@@ -25,8 +25,9 @@ landmarks' box, both from the real frame's track):
   composite over the real video's (1 = as steady as the recording);
 * ``outside_identical``: share of the pixels outside the replaced region (blend weight 0)
   equal to the recording's byte for byte;
-* ``ms_per_frame``: rendering and compositing one frame (median over sentences; the recorded
-  frames already decoded; one process on one core with OpenCV on one thread).
+* ``ms_per_frame``: rendering and compositing one frame, wall clock (median over sentences;
+  the recorded frames already decoded, the samples chosen and read; OpenCV on one thread);
+  ``cpu_ms_per_frame`` the same in CPU time (less sensitive to other processes' load).
 
 Default data: GRID s1 (``/work/proj/grid``, read only; GRID corpus, Cooke et al. 2006, CC BY
 4.0) with the speech-space codebook ``--codebook``; ``--sample``: the synthetic sample talker
@@ -148,6 +149,7 @@ def run(directory, cb, model, sentences, *, condition, figures=None, tag="grid")
     comp = RegionCompositor(model, region)
     acc = {r: [] for r in RENDERERS}
     ms = {r: [] for r in RENDERERS}
+    cpu = {r: [] for r in RENDERERS}
     picture = None
     for sid in sentences:
         path = sentence_video(directory, sid)
@@ -174,11 +176,12 @@ def run(directory, cb, model, sentences, *, condition, figures=None, tag="grid")
         smp = mouth_samples(directory, cb, model, x, exclude=(sid,))
         outs = {}
         for r in RENDERERS:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             outs[r] = np.stack(list(render_frames(
                 model, x, n_shape=cb.n_shape, pose=P, background=list(frames), feather=3.0,
                 renderer=r, region=region, samples=smp)))
             ms[r].append((time.perf_counter() - t0) / n * 1e3)
+            cpu[r].append((time.process_time() - c0) / n * 1e3)
             al = alpha_track(r, model, comp, Ls, frames.shape[1:3])
             acc[r].append(measure(outs[r], frames, frames, al, L))
         if figures is not None and picture is None:
@@ -189,6 +192,7 @@ def run(directory, cb, model, sentences, *, condition, figures=None, tag="grid")
                 "frames": int(sum(len(x["sharp_out"]) for x in acc[r]))}
         line.update(summarise(acc[r]))
         line["ms_per_frame"] = round(float(np.median(ms[r])), 2)
+        line["cpu_ms_per_frame"] = round(float(np.median(cpu[r])), 2)
         line["region_share_of_face"] = round(region.fraction, 3)
         print(json.dumps(line), flush=True)
     if figures is not None and picture is not None:

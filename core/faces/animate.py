@@ -106,17 +106,30 @@ def face_backdrop(model, face: TargetFace, backdrop: str = "auto") -> FaceBackdr
 def animate_frames(model, face: TargetFace, params: np.ndarray, *, n_shape: int | None = None,
                    appearance: str = "full", mouth_scale: bool = False,
                    match_opening: bool = False, backdrop: str = "auto", feather: float = 3.0,
-                   progress: ProgressFn | None = None, cancel: CancelFn | None = None):
+                   progress: ProgressFn | None = None, cancel: CancelFn | None = None,
+                   renderer: str = "mouth", codebook=None):
     """Yield the ``(H, W, 3)`` uint8 frames of the talker's ``params`` (n, k + l) spoken by
     ``face`` in its own picture (see :func:`core.faces.displaced_model` for ``appearance``,
-    ``mouth_scale`` and ``match_opening``)."""
+    ``mouth_scale`` and ``match_opening``). ``renderer``: ``mouth`` (default) replaces only
+    the speech region (of ``codebook``'s speech space, else from the model's lip motion) with
+    the displaced model's pixels, the face's own picture elsewhere; ``whole-face`` the whole
+    face (:mod:`core.synthesis.mouth_render`)."""
     from core.synthesis.render import render_frames
 
     dm = displaced_model(model, face, appearance=appearance, mouth_scale=mouth_scale,
                          match_opening=match_opening)
     bgs, poses = face_backdrop(model, face, backdrop).for_frames(len(params))
+    from core.synthesis.mouth_render import check_renderer
+
+    how = "mouth-model" if check_renderer(renderer) == "mouth" else renderer
+    region = None
+    if how != "whole-face":
+        from core.synthesis.mouth_region import region_for
+
+        region = region_for(dm, codebook)
     yield from render_frames(dm, params, n_shape=n_shape, pose=poses, background=bgs,
-                             feather=feather, progress=progress, cancel=cancel)
+                             feather=feather, progress=progress, cancel=cancel,
+                             renderer=how, region=region)
 
 
 def make_face_video(project_dir, face, out_mp4, *, text: str | None = None, phones=None,
@@ -125,7 +138,8 @@ def make_face_video(project_dir, face, out_mp4, *, text: str | None = None, phon
                     appearance: str = "full",
                     mouth_scale: bool = False, match_opening: bool = False,
                     backdrop: str = "auto", feather: float = 3.0,
-                    progress: ProgressFn | None = None, cancel: CancelFn | None = None) -> dict:
+                    progress: ProgressFn | None = None, cancel: CancelFn | None = None,
+                    renderer: str = "mouth") -> dict:
     """End to end for a target face: the input (:func:`core.synthesis.utterance_phones`) ->
     the talker's synthesis (the project's codebook) -> ``face`` (a stored face's name, or a
     :class:`TargetFace`) speaking it in its own picture -> an H.264 mp4 with the audio
@@ -155,6 +169,7 @@ def make_face_video(project_dir, face, out_mp4, *, text: str | None = None, phon
     out = make_video(project, out_mp4, text=text, phones=phones, audio=audio,
                      transcript=transcript, n_best=n_best, context=context, smoothing=smoothing,
                      csv_path=csv_path, feather=feather, render_as=render_as,
+                     renderer=renderer,
                      progress=progress, cancel=cancel)
     f, d, kind = made["face"], made["model"].metadata["displaced"], made["backdrop"].kind
     out.update({"notes": out["notes"] + list(f.settings.get("notes", [])),

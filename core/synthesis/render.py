@@ -169,14 +169,15 @@ _CHUNK = 32
 
 def render_video(model, result, out_mp4, *, audio=None, pose=None, background=None,
                  size: tuple[int, int] | None = None, crf: int = 18, feather: float = 0.0,
-                 progress: ProgressFn | None = None, cancel: CancelFn | None = None):
+                 progress: ProgressFn | None = None, cancel: CancelFn | None = None,
+                 renderer: str = "whole-face", region=None, samples=None):
     """Render a :class:`core.synthesis.SynthResult` to an H.264 mp4, with audio if given.
 
     Parameters
     ----------
     audio : a wav (or any audio/video file) path, ``(samples, rate)``, or None (silent).
     pose : default ``result.pose`` (the codebook's mean training pose); see :func:`pose_track`.
-    background, size, feather : see :func:`render_frames`.
+    background, size, feather, renderer, region, samples : see :func:`render_frames`.
 
     Returns the written file's :class:`core.media.VideoInfo`.
     """
@@ -187,7 +188,8 @@ def render_video(model, result, out_mp4, *, audio=None, pose=None, background=No
         audio, audio_rate = np.asarray(audio[0], np.float32), int(audio[1])
     frames = render_frames(model, result.params, n_shape=result.n_shape,
                            pose=result.pose if pose is None else pose, background=background,
-                           size=size, feather=feather)
+                           size=size, feather=feather, renderer=renderer, region=region,
+                           samples=samples)
     return write_video(out_mp4, frames, result.fps, audio=audio, audio_rate=audio_rate, crf=crf,
                        n_frames=len(result), progress=progress, cancel=cancel)
 
@@ -283,12 +285,17 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
                context: int | None = None,
                smoothing="gcv", csv_path=None, background=None, backdrop: str | None = None,
                on_black: bool = False, feather: float = 3.0, render_as=None,
-               method: str = "unit", selection: str = "search",
+               method: str = "unit", selection: str = "search", renderer: str = "mouth",
                progress: ProgressFn | None = None, cancel: CancelFn | None = None) -> dict:
     """End to end: input (see :func:`utterance_phones`) -> synthesis -> mp4 with its audio.
 
     ``method`` / ``selection``: :func:`core.synthesis.methods.synthesize` (unit selection by
     the sentence-level search or the paper's Eq. 5, or the project's learned predictor).
+    ``renderer``: into the talker's video or a new face's picture, ``mouth`` (default) replaces
+    only the speech region, with the talker's recorded mouth samples (a new face: its model's
+    pixels), ``mouth-model`` the region with the model's pixels, ``whole-face`` the whole face
+    as before (:mod:`core.synthesis.mouth_render`); on black or into a ``background`` file,
+    always the whole face.
 
     ``project_dir`` holds ``codebook.npz`` and its model (:func:`core.synthesis.sources.
     synthesis_inputs`: a sample folder's ``model.npz``, or the stored model a talker's codebook
@@ -341,10 +348,16 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
                          context=context, smoothing=smoothing,
                          fps=float(cb.settings.get("fps", 25.0)), predictor=predictor)
         t["synth"] = time.perf_counter()
-        pose, used, blend = None, None, 0.0
+        from core.synthesis.mouth_render import check_renderer, region_inputs
+
+        check_renderer(renderer)
+        pose, used, blend, how, region, samples = None, None, 0.0, "whole-face", None, None
+        extra_notes: list = []
         if scene is not None:
             bg, pose = scene.for_frames(len(res))
             blend = feather
+            how = "mouth-model" if renderer == "mouth" else renderer
+            region = region_inputs(how, model, cb, res.params)[0]
         elif bg is None and not on_black and (inputs.talker or backdrop) and inputs.is_store:
             rep.step(0.15, "reading the talker's video")
             try:
@@ -354,8 +367,15 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
             bg, pose = bd.for_frames(len(res))
             used, blend = bd.sentence, feather
             res = dataclasses.replace(res, params=bd.own_motion(cb, res.params))
+            how = renderer
+            if renderer != "whole-face":
+                rep.step(0.18, "recorded mouth samples")
+                region, samples, extra_notes = region_inputs(
+                    renderer, model, cb, res.params, directory=project)
+        t["samples"] = time.perf_counter()
         info = render_video(model, res, out_mp4, audio=sound, size=inputs.size, background=bg,
-                            pose=pose, feather=blend,
+                            pose=pose, feather=blend, renderer=how, region=region,
+                            samples=samples,
                             progress=rep.sub(0.2, 1.0).step if progress or cancel else None,
                             cancel=cancel)
         t["video"] = time.perf_counter()
@@ -366,11 +386,13 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
              if bg is not None else "black")
     return {"output": str(out_mp4), "source": source, "frames": info.n_frames, "fps": info.fps,
             "duration": round(res.duration, 3), "audio": info.has_audio,
-            "phones": " ".join(s.phone for s in segs), "notes": inputs.notes + res.notes,
+            "phones": " ".join(s.phone for s in segs),
+            "notes": inputs.notes + res.notes + extra_notes, "renderer": how,
             "fallbacks": [{"target": c.target, "used": c.used} for c in res.choices
                           if c.used != c.target],
             "settings": res.settings, "csv": None if csv_path is None else str(csv_path),
             "background": None if background is None else str(background),
             "backdrop": used, "composited_into": where, "model": inputs.model_source,
             "ms": {"input": ms("load", "input"), "load": ms("start", "load"),
-                   "synthesis": ms("input", "synth"), "render_and_encode": ms("synth", "video")}}
+                   "synthesis": ms("input", "synth"), "samples": ms("synth", "samples"),
+                   "render_and_encode": ms("samples", "video")}}

@@ -145,7 +145,9 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int | None = No
     talker's own video (:func:`core.synthesis.composite.talker_backdrop`: a held-out
     sentence's own recording, else a training sentence long enough), at each backdrop frame's
     head pose, with that frame's own non-speech part (head pose, blinks, lighting); None
-    renders the face on black. ``method``, ``selection``, ``predictor``:
+    renders the face on black. ``composite["renderer"]``: ``mouth`` (default: only the speech
+    region, with the talker's recorded mouth samples), ``mouth-model`` or ``whole-face``
+    (:mod:`core.synthesis.mouth_render`). ``method``, ``selection``, ``predictor``:
     :func:`core.synthesis.methods.synthesize`.
     """
     from core.media.progress import Reporter
@@ -180,8 +182,20 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int | None = No
         bgs, pose = bd.for_frames(len(res))
         feather, backdrop = float(composite.get("feather", 3.0)), bd.sentence
         res = _dc.replace(res, params=bd.own_motion(codebook, res.params))
+    renderer, region, samples = "whole-face", None, None
+    if composite:
+        from core.synthesis.mouth_render import DEFAULT_RENDERER, region_inputs
+
+        renderer = composite.get("renderer") or DEFAULT_RENDERER
+        rep.step(0.14, "recorded mouth samples")
+        region, samples, notes = region_inputs(renderer, model, codebook, res.params,
+                                               directory=composite["directory"],
+                                               exclude=(sid,) if sid else ())
+        if notes:
+            res = _dc.replace(res, notes=list(res.notes) + notes)
     frames = np.stack(list(render_frames(model, res.params, n_shape=res.n_shape, pose=pose,
                                          size=size, background=bgs, feather=feather,
+                                         renderer=renderer, region=region, samples=samples,
                                          progress=rep.sub(0.15, end).step, cancel=cancel)))
     utt = Utterance(res, frames, Path(audio) if audio else None, source, label, sid,
                     gamma=float(cb.gamma), workdir=workdir, codebook=codebook,

@@ -203,10 +203,13 @@ def _sentence_text(directory: Path, codebook, sid: str) -> str:
 
 
 def render_stimuli(directory, name: str, *, crf: int = 20, feather: float = 3.0,
-                   progress: ProgressFn | None = None, cancel: CancelFn | None = None) -> dict:
+                   progress: ProgressFn | None = None, cancel: CancelFn | None = None,
+                   renderer: str = "mouth") -> dict:
     """Render every stimulus of test ``name`` not yet rendered (or whose file changed) into
     the project; each file is written atomically and its hash committed at once, so a killed
-    run resumes. Returns ``{"rendered": n, "kept": m, "files": [...]}``."""
+    run resumes. With the face in the video, ``renderer`` (:mod:`core.synthesis.
+    mouth_render`): ``mouth`` replaces only the speech region with the talker's recorded mouth
+    samples (never the stimulus sentence's own frames), ``whole-face`` the whole face. Returns ``{"rendered": n, "kept": m, "files": [...]}``."""
     from core.media.video import write_video
     from core.store.project import Project
     from core.synthesis.composite import talker_backdrop
@@ -256,13 +259,20 @@ def render_stimuli(directory, name: str, *, crf: int = 20, feather: float = 3.0,
             x = condition_trajectory(cb, sid, row.condition, design,
                                      segs if design.audio == "festival" else None, predictor)
             pose, bgs, blend = still, None, 0.0
+            how, region, samples = "whole-face", None, None
             if bd is not None:
                 bgs, pose = bd.for_frames(len(x))
                 blend = feather
                 x = bd.own_motion(cb, x)
+                from core.synthesis.mouth_render import region_inputs
+
+                how = renderer
+                region, samples, _ = region_inputs(renderer, model, cb, x,
+                                                   directory=directory, exclude=(sid,))
             frames = render_frames(model, x, n_shape=cb.n_shape, pose=pose, background=bgs,
                                    size=None if bgs is not None else inputs.size,
-                                   feather=blend, cancel=cancel)
+                                   feather=blend, cancel=cancel, renderer=how, region=region,
+                                   samples=samples)
             out = stimulus_path(directory, row)
             out.parent.mkdir(parents=True, exist_ok=True)
             write_video(out, frames, design.fps, audio=audio, crf=crf, n_frames=len(x),

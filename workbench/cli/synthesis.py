@@ -183,6 +183,12 @@ def add_synth(sub) -> None:
                          "(default: the shortest training sentence long enough)")
     sy.add_argument("--on-black", action="store_true",
                     help="the face patch on black, as in the paper's viewing tests")
+    sy.add_argument("--renderer", choices=("mouth", "mouth-model", "whole-face"),
+                    default="mouth",
+                    help="into video: mouth (default) replaces only the region speech moves, "
+                         "with the talker's recorded mouth samples (a new face: its model's "
+                         "pixels); mouth-model the region with the model's pixels; "
+                         "whole-face the whole face, as before. On black: the whole face")
     sy.add_argument("--feather", type=float, default=3.0, metavar="PX",
                     help="soft edge of the composited face in pixels (default 3; 0 = hard)")
     sy.add_argument("--face", metavar="NAME",
@@ -247,7 +253,7 @@ def cmd_synth(args) -> int:
                              background=args.background, backdrop=args.backdrop,
                              on_black=args.on_black, feather=args.feather,
                              method=args.method, selection=args.selection,
-                             progress=progress_bar(args))
+                             renderer=args.renderer, progress=progress_bar(args))
     except _synth_errors() as exc:
         raise CommandError(str(exc)) from None
     return _print_summary(args, summary, f"the face on {summary['composited_into']}", True)
@@ -272,7 +278,8 @@ def _synth_face(args) -> int:
                                   mouth_scale=args.mouth_scale,
                                   match_opening=args.match_opening,
                                   backdrop=args.face_backdrop,
-                                  feather=args.feather, progress=progress_bar(args))
+                                  feather=args.feather, renderer=args.renderer,
+                                  progress=progress_bar(args))
     except _synth_errors() as exc:
         raise CommandError(str(exc)) from None
     return _print_summary(args, summary, f"the talker's motion on face {summary['face']} "

@@ -180,11 +180,21 @@ class SettingsPanel(QtWidgets.QWidget):
             "Composite the synthesised face into the talker's own recording (head, hair, "
             "background; a held-out sentence into its own video), or show the face patch on "
             "black as in the paper's viewing tests")
+        self.renderer_combo = QtWidgets.QComboBox()
+        for text, key in (("Mouth (recorded)", "mouth"), ("Mouth (model)", "mouth-model"),
+                          ("Whole face", "whole-face")):
+            self.renderer_combo.addItem(text, key)
+        self.renderer_combo.setToolTip(
+            "In the talker's video: replace only the region speech moves, with the talker's "
+            "recorded mouth pixels (sharp as the recording), or with the model's pixels, or "
+            "the whole face as the paper's renderer does")
+        self.face_combo.currentIndexChanged.connect(
+            lambda _i: self.renderer_combo.setEnabled(self.face_combo.currentData() == "talker"))
         self.set_backdrop_available(False)
         for w in (QtWidgets.QLabel("N"), self.n_spin, QtWidgets.QLabel("C"), self.c_spin,
                   QtWidgets.QLabel("Smoothing"), self.smooth_combo, self.lam_spin,
                   QtWidgets.QLabel("\u03b3"), self.gamma_spin, self.gamma_reset,
-                  self.face_combo):
+                  self.face_combo, self.renderer_combo):
             lay.addWidget(w)
 
     def set_backdrop_available(self, available: bool) -> None:
@@ -225,4 +235,4 @@ class SettingsPanel(QtWidgets.QWidget):
     def values(self) -> dict:
         return {"n_best": self.n_spin.value(), "context": self.c_spin.value(),
                 "smoothing": self.smoothing(), "gamma": float(self.gamma_spin.value()),
-                "backdrop": self.backdrop()}
+                "backdrop": self.backdrop(), "renderer": self.renderer_combo.currentData()}

@@ -471,7 +471,8 @@ class SynthView(QtWidgets.QWidget):
         opts = self.face_picker.options()
         model, size, base = self.model, self.frame_size(), self.codebook
         fps = float(base.settings.get("fps", 25.0))
-        composite = {"directory": str(self.directory), "feather": 3.0} \
+        composite = {"directory": str(self.directory), "feather": 3.0,
+                     "renderer": settings.get("renderer", "mouth")} \
             if settings.get("backdrop") == "talker" and self.can_composite() else None
         method, selection = self.method_picker.choice()
         predictor = self.predictor
