@@ -22,8 +22,8 @@ __all__ = ["CodebookInfo", "LeftOutDialog", "left_out_text", "compare_text", "RE
 
 #: a reason, as the summary line words it (count first)
 REASON_TEXT = {"stale": "stale: tracked by an older model", "untracked": "not tracked",
-               "partial": "partly tracked", "no alignment": "without alignment",
-               "unfitted": "with frames the tracker could not fit"}
+               "partial": "partly tracked", "unfitted": "with frames the tracker could not fit",
+               "no alignment": "without alignment"}
 
 
 def left_out_entries(codebook) -> list[dict]:
@@ -50,7 +50,9 @@ def left_out_text(codebook, tracked_since: int = 0) -> str:
     counts: dict[str, int] = {}
     for x in out:
         counts[x["reason"]] = counts.get(x["reason"], 0) + 1
-    why = ", ".join(f"{n} {REASON_TEXT.get(r, r)}" for r, n in counts.items())
+    order = list(REASON_TEXT)                 # what re-tracking brings in first
+    why = ", ".join(f"{counts[r]} {REASON_TEXT.get(r, r)}" for r in sorted(
+        counts, key=lambda r: order.index(r) if r in order else len(order)))
     text = "; ".join(parts) + f"; {len(out)} left out ({why})"
     if tracked_since:
         text += (f"; {tracked_since} of them tracked by the current model since: Build again "

@@ -40,7 +40,7 @@ class TrackAllDialog(QtWidgets.QDialog):
         self.resize(720, 480)
         self.session, self.selected = session, [str(n) for n in selected]
         self.states: dict = {}
-        self.done: dict[str, int] = {}
+        self.frames_done: dict[str, int] = {}   # not `done`: QDialog.done is virtual
         lay = QtWidgets.QVBoxLayout(self)
         row = QtWidgets.QHBoxLayout()
         for text, which in (("Every recording", "all"), ("Stale and untracked", "stale"),
@@ -145,7 +145,7 @@ class TrackAllDialog(QtWidgets.QDialog):
         from core.tracking import run_batch
 
         directory, workers = str(p.directory), self.workers.value()
-        self.done = {n: 0 for n in names}
+        self.frames_done = {n: 0 for n in names}
         for n in names:
             self.table.item(self._row(n), 2).setText("waiting")
         emit = self.chunk.emit
@@ -171,11 +171,11 @@ class TrackAllDialog(QtWidgets.QDialog):
         if error:
             self.table.item(i, 2).setText(f"failed: {error}")
             return
-        self.done[media] = self.done.get(media, 0) + stop - start
+        self.frames_done[media] = self.frames_done.get(media, 0) + stop - start
         n = self.n_frames.get(media, 0)
         st = self.states.get(media)
         todo = n - (st.frames if st is not None and st.state == "partial" else 0)
-        k = self.done[media]
+        k = self.frames_done[media]
         self.table.item(i, 2).setText("done" if k >= todo else f"{k} of {todo} frames")
 
     def _finished(self, summary) -> None:
@@ -205,6 +205,16 @@ class TrackAllDialog(QtWidgets.QDialog):
         for name, st in self.states.items():
             self.table.item(self._row(name), 1).setText(st.describe())
             self.table.item(self._row(name), 1).setToolTip(st.describe())
+
+    def done(self, result: int) -> None:
+        """Closed while tracking: the run goes on in the background (Cancel stops it) and the
+        dialog is deleted only when its thread has ended (deleting a running QThread
+        aborts the program)."""
+        job = self.jobs.job
+        if self.jobs.busy() and self.testAttribute(QtCore.Qt.WidgetAttribute.WA_DeleteOnClose):
+            self.setAttribute(QtCore.Qt.WidgetAttribute.WA_DeleteOnClose, False)
+            job.finished.connect(self.deleteLater)
+        super().done(result)
 
     def shutdown(self, timeout_ms: int = 10000) -> None:
         self.jobs.shutdown(timeout_ms)
