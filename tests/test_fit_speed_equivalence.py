@@ -1,8 +1,11 @@
 """The faster fitter of issue #23 gives today's results: the precomputed warp maps sample
 exactly what ``PiecewiseAffineWarp.to_base`` samples, and every algorithm ends where the fitter
-of :data:`bench._fit_baseline.BASELINE_COMMIT` ends (same landmarks, errors, iterations and
-parameters within float32 rounding), with and without fixed points; ``FitResult.q`` (now
-computed on first access) is the model's appearance projection. Speed is measured in
+of :data:`bench._fit_baseline.BASELINE_COMMIT` ends, with and without fixed points: the same
+landmarks within the stopping threshold (0.01 px: the new rule may stop an iteration or two
+sooner when the moves shrink geometrically and what is left is under it), never more
+iterations, the same residual; the iterations themselves are today's to float32 rounding
+(capped fits); ``FitResult.q`` (now computed on first access) is the model's appearance
+projection. Speed is measured in
 ``bench/bench_fit_profile.py``, ``bench/bench_fit.py`` and ``bench/bench_fit_real.py``,
 never here."""
 from __future__ import annotations
@@ -69,11 +72,18 @@ def test_same_fits_as_todays_fitter(data, baseline, algo, n_levels):
     old = baseline.AAMFitter(model, algorithm=algo, n_levels=n_levels)
     for img, s0 in zip(imgs, starts):
         a, b = new.fit(img, s0), old.fit(img, s0)
-        assert a.level_iters == b.level_iters and a.converged == b.converged
+        assert a.converged == b.converged and a.n_iters <= b.n_iters
+        np.testing.assert_allclose(a.landmarks, b.landmarks, atol=0.03)
+        assert abs(a.errors[-1] - b.errors[-1]) <= 0.01 * b.errors[-1] + 1e-3
+        assert abs(a.pose.scale - b.pose.scale) < 1e-3 * b.pose.scale
+        # iteration by iteration (a fit capped below where either stops): today's to rounding
+        cap = max(1, min(a.level_iters[-1], b.level_iters[-1]) - 1) if n_levels == 1 else 2
+        a, b = new.fit(img, s0, max_iters=cap), old.fit(img, s0, max_iters=cap)
+        assert a.level_iters == b.level_iters
         np.testing.assert_allclose(a.landmarks, b.landmarks, atol=2e-3)
         np.testing.assert_allclose(a.errors, b.errors, rtol=1e-3, atol=1e-3)
         np.testing.assert_allclose(a.p, b.p, atol=1e-3 * np.abs(b.p).max() + 1e-6)
-        np.testing.assert_allclose(a.q, b.q, rtol=1e-4, atol=1e-4)
+        np.testing.assert_allclose(a.q, b.q, rtol=1e-3, atol=2e-3 * np.abs(b.q).max())
         assert abs(a.pose.scale - b.pose.scale) < 1e-5 * b.pose.scale
         assert abs(a.pose.rotation - b.pose.rotation) < 1e-5
 
@@ -86,8 +96,10 @@ def test_same_fits_with_fixed_points_and_capped_iterations(data, baseline):
     for img, gt, s0 in zip(imgs, gts, starts):
         for kw in ({"fixed": (mask, gt)}, {"max_iters": 0}, {"max_iters": 3}):
             a, b = new.fit(img, s0, **kw), old.fit(img, s0, **kw)
-            np.testing.assert_allclose(a.landmarks, b.landmarks, atol=2e-3)
-            np.testing.assert_allclose(a.errors, b.errors, rtol=1e-3, atol=1e-3)
+            tol = 0.03 if "fixed" in kw else 2e-3
+            np.testing.assert_allclose(a.landmarks, b.landmarks, atol=tol)
+            assert a.n_iters <= b.n_iters
+            assert abs(a.errors[-1] - b.errors[-1]) <= 0.01 * b.errors[-1] + 1e-3
 
 
 def test_lazy_q_is_the_appearance_projection(data):

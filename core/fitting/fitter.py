@@ -41,7 +41,10 @@ training set after every projection (the model's legal range; it stops a bad sta
 folding the mesh). Level k samples the image reduced by ``2**d`` (cv2.resize INTER_AREA,
 ``d`` chosen so that the face is about the size of that level's reference frame), cropped to
 a face width around the start; a coarse level stops when no vertex moves more than 0.1 px of
-its reduced image. The fitter keeps no per-fit state: one instance may serve several threads.
+its reduced image. A level also stops when its moves shrink geometrically and what they
+predict is left, ``move r / (1 - r)`` with ``r = move / previous move < 0.9``, is under its
+threshold (the plain rule stops with up to that much left, too; on the GRID reference frames it
+saves 1.25 of 16 iterations at equal or lower error, bench.bench_fit_real). The fitter keeps no per-fit state: one instance may serve several threads.
 A fit runs its BLAS products on one thread (:mod:`core.fitting.blas`).
 
 User-fixed points (``fixed=``)
@@ -80,6 +83,7 @@ ALGORITHMS = ("project-out", "simultaneous", "alternating")
 _FIX_WEIGHT = 1e6      # projection weight of a user-fixed vertex (free vertices: 1)
 _CLAMP_SD = 3.0        # shape coefficients are kept within +-3 sd (not with fixed points)
 _COARSE_EPS = 0.1      # px of the level's image: stop threshold of the coarser levels
+_PREDICT = 0.9         # stop early when moves shrink by this ratio or less (module docstring)
 
 
 @dataclass
@@ -395,7 +399,11 @@ class AAMFitter:
 
         The residual norm is ``|e0|^2 - |A e0|^2`` (the rows of A are orthonormal). With
         ``stacked`` = [X; A] one product gives ``extra = X e0`` as well."""
-        e0 = lev.warp.to_base(img, S).reshape(-1)
+        if lev.n_channels == 1 and img.ndim == 2 and img.dtype == np.float32 \
+                and np.isfinite(S).all():
+            e0 = lev.sampler.sample(img, S)          # = warp.to_base, maps precomputed
+        else:
+            e0 = lev.warp.to_base(img, S).reshape(-1)
         e0 -= lev.A0
         m = lev.n_appearance
         if stacked is None:
@@ -483,6 +491,7 @@ class AAMFitter:
         (u00, u01, u02), (u10, u11, u12), (u20, u21, u22), (u30, u31, u32) = \
             lev.sim_Gu.tolist()
         lam = None
+        prev_move = 0.0
         dot, sqrt, array = np.dot, np.sqrt, np.array
         for it in range(1, cap + 1):
             e0 = sample(img, S)
@@ -539,6 +548,11 @@ class AAMFitter:
             S = S_next
             if move < eps:
                 return (_mat(m), _vec(tz), c.copy(), S), it, True, False
+            if _PREDICT is not None and prev_move > 0.0:
+                r = move / prev_move
+                if r < _PREDICT and move * r / (1.0 - r) < eps:
+                    return (_mat(m), _vec(tz), c.copy(), S), it, True, False
+            prev_move = move
         return (_mat(m), _vec(tz), c.copy(), S), cap, False, False
 
     def _fit_level_general(self, lev: FitLevel, img: np.ndarray, S: np.ndarray, fixed,
@@ -562,6 +576,7 @@ class AAMFitter:
             c = np.minimum(np.maximum(c, -lim), lim)      # = np.clip, without its wrapper
         S = self._shape(lev, M, t, c)
         lam = None
+        prev_move = 0.0
         algo, additive = self.algorithm, self._update == "additive"
         for it in range(1, cap + 1):
             err, e0, lam_best, dc = self._error(lev, img, S, lev.RA)
@@ -603,4 +618,9 @@ class AAMFitter:
             S = S_next
             if move < eps:
                 return (M, t, c, S), it, True, False
+            if _PREDICT is not None and prev_move > 0.0:
+                r = move / prev_move
+                if r < _PREDICT and move * r / (1.0 - r) < eps:
+                    return (M, t, c, S), it, True, False
+            prev_move = move
         return (M, t, c, S), cap, False, False

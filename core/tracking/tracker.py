@@ -15,6 +15,13 @@ Per frame (:meth:`Tracker.track`)
   frame's Haar face box (:mod:`core.tracking.redetect`) and from ``fallback``
   (:mod:`core.tracking.batch`: the mean shape at the mean pose of the annotated frames of the
   talker's other media), and the better fit is kept (REDETECTED when it is the face box's).
+* **Velocity start** (``Tracker.velocity_first``, off by default): the flow is the largest
+  part of a tracked frame once fitting is fast (``bench.bench_fit_profile``); with it on, a
+  frame is fitted first from the previous shape moved by half its last step and the flow's
+  start is computed only when that fit fails a check. On the 20 GRID reference clips it tracks
+  1.3-1.45x faster per clip with the same frames flagged (29), the same 95th percentile
+  (2.764 against 2.766 px) and lips (1.166 px), but a mean of 0.975 against 0.974 px, so it
+  is not the default.
 * **Shape modes fitted**: the leading modes explaining ``TrackSettings.shape_variance`` (0.9)
   of the model's shape variance, at least ``MIN_SHAPE_MODES`` (None: all). Measured on the 40
   GRID reference frames (``bench.bench_track_real``, a model of 80 dlib frames, 21 modes):
@@ -221,6 +228,11 @@ class Tracker:
         self._recent: list[float] = []
         self._k = self.fitter.n_shape
         self._retry: AAMFitter | None = retry_fitter
+        #: fit each frame first from the previous shape moved by ``velocity_gain`` times its
+        #: last step, computing the optical flow's start only when that fit fails a check
+        #: (off by default; module docstring)
+        self.velocity_first = False
+        self.velocity_gain = 0.5
         r = self.settings.retry_algorithm
         self._retry_wanted = bool(r) and r != self.fitter.algorithm
 
@@ -339,7 +351,7 @@ class Tracker:
 
         out: list[_Fit] = []
         self._now, self._recent = self.thresholds, []
-        prev = last_good = prev_grey = None
+        prev = last_good = prev_grey = before_prev = None
         prev_ok = False
         t0 = time.perf_counter()
         for k, img in enumerate(source):
@@ -354,22 +366,35 @@ class Tracker:
             if i in ann:
                 f = self._annotated(img, ann[i], prev)
                 out.append(f.keep())
+                before_prev = None
                 prev, last_good, prev_grey, prev_ok = f.landmarks, f.landmarks, grey, True
                 continue
             fixed = None
             if i in ann_all:                       # partly placed: keep the placed points
                 fixed = (np.isfinite(ann_all[i]).all(axis=1), ann_all[i])
             detected = False
+            f = None
             if prev is None and last_good is None:
                 begin = initial if initial is not None else nearest(i)
                 if begin is None:                  # no annotated frame: face box or fallback
                     f, begin, detected = self._first(img, fallback, fixed)
                 begin = np.asarray(begin, float)
+            elif prev_ok and s.optical_flow and self.velocity_first:
+                # the previous shape moved by its last step: fitted first; the flow's start
+                # only when that fit fails a check
+                begin = prev if before_prev is None else prev + self.velocity_gain * (prev - before_prev)
+                f = self._assess(fit_no_worse(self.fitter, img, begin, fixed), prev, prev_ok)
+                if f.bits:
+                    begin = self._flow(prev_grey, grey, prev)
+                    g = self._assess(fit_no_worse(self.fitter, img, begin, fixed), prev,
+                                     prev_ok)
+                    if not self._worse(g, f, prev_ok):
+                        f = g
             elif prev_ok:
                 begin = self._flow(prev_grey, grey, prev) if s.optical_flow else prev
             else:
                 begin = last_good if last_good is not None else fallback
-            if not detected:
+            if not detected and f is None:
                 f = self._assess(fit_no_worse(self.fitter, img, begin, fixed), prev,
                                   prev_ok)
             found = f.bits
@@ -395,6 +420,7 @@ class Tracker:
             elif detected:
                 f.bits |= REDETECTED
             out.append(f.keep())
+            before_prev = prev if prev_ok and not f.bits & FAILED else None
             prev, prev_grey, prev_ok = f.landmarks, grey, not f.bits & FAILED
             if prev_ok:
                 last_good = f.landmarks
