@@ -9,6 +9,9 @@ Run from the repository root: ``python -m bench.bench_fit``. Prints JSON lines:
   test-style perturbed starts (5% of the face width translation, 5% scale, 5 degrees, 0.5 sd
   of shape noise) on held-out frames. Goal: >= 300 fits/s for project-out.
   ``mean_point_error_px``: mean landmark error against the truth after the fit.
+* ``fit_<algorithm>_vs_today`` (issue #23): this checkout's fitter against today's
+  (``core/fitting`` at :data:`bench._fit_baseline.BASELINE_COMMIT`) on the same jobs, timed
+  interleaved fit by fit: both medians, ``ratio`` (today / new), both mean point errors.
 * ``convergence_<algorithm>``: Matthews & Baker-style convergence rates: the percentage of
   trials whose final mean point error is < 1.5 px, against the point-to-point RMS distance of
   the starting shape from the truth (multiples 0.5, 1, 2, 3, 4, 5, 6 of 4% of the face
@@ -159,6 +162,30 @@ def main() -> None:
         if name == "fit_project-out":
             ours = (med * 1e3, round(float(np.mean(errs)), 4))
     print(json.dumps(_menpofit_baseline(model, jobs, *ours)), flush=True)
+    from bench._fit_baseline import BASELINE_COMMIT, baseline_fitter
+    for algo in ALGOS:
+        new, old = AAMFitter(model, algorithm=algo), baseline_fitter(model, algorithm=algo)
+        r_new = [new.fit(img, s0) for img, s0, _ in jobs]
+        r_old = [old.fit(img, s0) for img, s0, _ in jobs]
+        t_new, t_old = [], []
+        for _ in range(3):
+            for img, s0, _ in jobs:
+                t0 = time.perf_counter()
+                old.fit(img, s0)
+                t1 = time.perf_counter()
+                new.fit(img, s0)
+                t_new.append(time.perf_counter() - t1)
+                t_old.append(t1 - t0)
+        e_new = float(np.mean([_point_error(r.landmarks, gt) for r, (_, _, gt) in
+                               zip(r_new, jobs)]))
+        e_old = float(np.mean([_point_error(r.landmarks, gt) for r, (_, _, gt) in
+                               zip(r_old, jobs)]))
+        report(f"fit_{algo}_vs_today", t_new, median_today=round(1e3 * float(np.median(
+            t_old)), 4), ratio=round(float(np.median(t_old) / np.median(t_new)), 2),
+            mean_point_error_px=round(e_new, 4), mean_point_error_px_today=round(e_old, 4),
+            mean_iters=round(float(np.mean([r.n_iters for r in r_new])), 2),
+            mean_iters_today=round(float(np.mean([r.n_iters for r in r_old])), 2),
+            today=BASELINE_COMMIT[:10], load_avg_1min=round(os.getloadavg()[0], 2), **info)
     # --- convergence rate vs perturbation magnitude (Matthews & Baker 2004, Fig. 7 style) ----
     base = 0.04 * width
     n_trials = 40

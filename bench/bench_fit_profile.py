@@ -324,11 +324,11 @@ def tracked_frame(mach, model) -> None:
     try:
         with Project.create(os.path.join(tmp, "p")) as p:
             m = p.add_video(clip, clip.stem)
+            row = p.add_model(model, "bench")
             lm = res.landmarks
             t0 = time.perf_counter()
             p.set_many_landmarks(((m.id, int(f), q) for f, q in zip(res.frames, lm)),
                                  provenance="predicted", scheme="ibug68", source="track:bench")
-            row = p.add_model(model, "bench")
             t1 = time.perf_counter()
             p.add_track(m, res.arrays(), model=row, settings={"bench": True})
             t2 = time.perf_counter()
