@@ -176,14 +176,16 @@ def _pulse(d: Path):
          "--use-pid-file=no", "--system=no", "--log-target=stderr",
          f"--load=module-native-protocol-unix socket={d}/native auth-anonymous=1",
          "--load=module-null-sink sink_name=bench_sink",
-         "--load=module-always-sink"], env=env, stdout=log, stderr=log)
+         # Qt lists no monitor sources as inputs: the monitor remapped as a plain source
+         "--load=module-remap-source master=bench_sink.monitor source_name=bench_input"],
+        env=env, stdout=log, stderr=log)
     deadline = time.monotonic() + 15
     while subprocess.run([pactl, "--server", server, "info"], capture_output=True).returncode:
         if proc.poll() is not None or time.monotonic() > deadline:
             proc.kill()
             raise RuntimeError((d / "pulseaudio.log").read_text()[-800:])
         time.sleep(0.1)
-    subprocess.run([pactl, "--server", server, "set-default-source", "bench_sink.monitor"],
+    subprocess.run([pactl, "--server", server, "set-default-source", "bench_input"],
                    check=True)
     subprocess.run([pactl, "--server", server, "set-default-sink", "bench_sink"], check=True)
     return proc, server
@@ -208,6 +210,57 @@ def known_recording(cb, args, seconds: float, path: Path) -> Path:
     return path
 
 
+def play_paced(server: str, env: dict, wav: Path, lead: float = 1.0) -> float:
+    """Write ``lead`` s of silence then ``wav`` (16 kHz) into the sink through ``pacat`` in 10
+    ms blocks at the real rate (so the sink never idles and each sample's time out is known);
+    returns the wall time the recording's first sample was written."""
+    from core.synthesis.acoustic import load_audio16k
+
+    x = (np.clip(load_audio16k(str(wav)), -1, 1) * 32767).astype("<i2")
+    x = np.concatenate([np.zeros(int(lead * 16000), "<i2"), x, np.zeros(8000, "<i2")])
+    p = subprocess.Popen(["pacat", "--server", server, "--playback", "--raw",
+                          "--format=s16le", "--rate=16000", "--channels=1",
+                          "--latency-msec=10", "-d", "bench_sink"], stdin=subprocess.PIPE,
+                         env=env)
+    block, t0 = 160, time.perf_counter()
+    wall0 = time.time()
+    for i in range(0, len(x), block):
+        due = t0 + i / 16000.0
+        while time.perf_counter() < due:
+            time.sleep(0.001)
+        p.stdin.write(x[i:i + block].tobytes())
+        p.stdin.flush()
+    p.stdin.close()
+    p.wait(10)
+    return wall0 + lead
+
+
+def end_to_end(r: dict, known: Path, t_play: float) -> dict:
+    """Latency from sound out to face drawn: the known recording found in the sound heard (by
+    cross-correlation) gives each frame's time in the recording; it was played at ``t_play``
+    plus that time."""
+    from scipy.signal import correlate
+
+    from core.synthesis.acoustic import load_audio16k
+
+    heard = load_audio16k(r["captured_wav"])
+    ref = load_audio16k(str(known))[:16000 * 5]
+    c = correlate(heard, ref, mode="valid", method="fft")
+    lag = int(np.argmax(c))
+    fps = 25.0
+    lat = []
+    for i, drawn in r["drawn"]:
+        t_rec = i / fps - lag / 16000.0            # the frame's time in the known recording
+        if 0.0 <= t_rec <= len(load_audio16k(str(known))) / 16000.0:
+            lat.append((drawn - (t_play + t_rec)) * 1e3)
+    lat = np.array(lat)
+    return {"latency_e2e_ms_median": round(float(np.median(lat)), 1) if len(lat) else None,
+            "latency_e2e_ms_p95": round(float(np.percentile(lat, 95)), 1) if len(lat) else None,
+            "latency_e2e_ms_max": round(float(lat.max()), 1) if len(lat) else None,
+            "frames_during_playback": int(len(lat)), "recording_found_at_s": lag / 16000.0,
+            "load_average": os.getloadavg()[0]}
+
+
 def live(args) -> dict | None:
     cb, _ = _inputs(args)
     pred, ac_path, _ = acoustic_predictor(cb, args)
@@ -223,33 +276,29 @@ def live(args) -> dict | None:
             report = d / "live.json"
             cmd = [sys.executable, "-m", "workbench", "live", str(args.project),
                    "--codebook", str(args.codebook), "--acoustic", str(ac_path),
-                   "--seconds", str(args.seconds + 2.0), "--json", "--report", str(report),
-                   "--play-start-file", str(d / "play_start")]
+                   "--seconds", str(args.seconds + 4.0), "--json", "--report", str(report),
+                   "--ready-file", str(d / "listening")]
             if args.record:
                 cmd += ["--record", str(args.record)]
             app = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                    text=True)
             # wait until the live window listens, then play the known recording
             deadline = time.monotonic() + 120
-            while not (d / "listening").exists() and not report.exists():
+            while not (d / "listening").exists():
                 if app.poll() is not None or time.monotonic() > deadline:
                     break
-                time.sleep(0.05)
-                if (d / "listening").exists():
-                    break
-            time.sleep(1.0)
-            t_play = time.time()
-            (d / "play_start").write_text(repr(t_play))
-            subprocess.run(["paplay", "--server", server, "--latency-msec=20", str(wav)],
-                           env=env, check=False)
+                time.sleep(0.02)
+            t_play = play_paced(server, env, wav)
             out, err = app.communicate(timeout=300)
             if app.returncode != 0:
                 emit({"name": "audio_driven_live", "error": err[-1500:]})
                 return None
             r = json.loads(report.read_text())
+            r.update(end_to_end(r, wav, t_play))
         finally:
             proc.terminate()
             proc.wait(10)
+    r.pop("drawn", None)
     r["name"] = "audio_driven_live"
     r["goal"] = {"latency_ms": 200, "fps": 25, "dropped": 0}
     r["goal_met"] = bool(r.get("latency_e2e_ms_p95", 1e9) <= 200 and r.get("dropped", 1) == 0

@@ -3,6 +3,7 @@ sound on the preview's clock?). Qt is imported only when one of them runs, so ev
 command starts without it."""
 from __future__ import annotations
 
+import argparse
 import json
 
 
@@ -50,3 +51,27 @@ def cmd_audio(args) -> int:
     else:
         print(f"no sound: {r['note'] or r['device_note']}")
     return 0 if r["sound_played"] else 1
+
+
+def add_live(sub) -> None:
+    """``workbench live``."""
+    a = sub.add_parser("live", help="the talker's face speaking live with the default sound "
+                       "input (the acoustic predictor, workbench acoustic PROJECT)")
+    a.add_argument("project", help="a project folder with codebook.npz and acoustic.npz")
+    a.add_argument("--device", help="the input device's name (default: the default input)")
+    a.add_argument("--codebook", help="another codebook file (default PROJECT/codebook.npz)")
+    a.add_argument("--acoustic", help="another acoustic predictor (default "
+                   "PROJECT/acoustic.npz)")
+    a.add_argument("--record", metavar="OUT.mp4", help="record what was shown, with the sound")
+    a.add_argument("--seconds", type=float, help="listen this long, then stop and report")
+    a.add_argument("--report", metavar="FILE", help="with --seconds: the report as JSON "
+                   "(every frame's draw time; the sound heard beside it as .wav)")
+    a.add_argument("--ready-file", help=argparse.SUPPRESS)
+    a.add_argument("--json", action="store_true")
+    a.set_defaults(func=cmd_live)
+
+
+def cmd_live(args) -> int:
+    from workbench.views.synthesis.live import run_live
+
+    return run_live(args)

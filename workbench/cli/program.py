@@ -17,7 +17,8 @@ COMMANDS = (models.add_train, models.add_model, models.add_scheme, project.add_s
             recordings.add_split, synthesis.add_codebook, tracking.add_track,
             synthesis.add_synth, synthesis.add_predictor, avatar.add_avatar, faces.add_face,
             synthesis.add_eval,
-            viewing.add_viewing_test, project.add_check, gui.add_gui, gui.add_audio)
+            viewing.add_viewing_test, project.add_check, gui.add_gui, gui.add_audio, gui.add_live,
+            synthesis.add_acoustic)
 
 
 def build_parser() -> argparse.ArgumentParser:

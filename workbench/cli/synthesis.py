@@ -153,13 +153,21 @@ def add_synth(sub) -> None:
                         "a phone file, or audio with its transcript")
     sy.add_argument("project", help="a project folder with codebook.npz (workbench codebook) "
                     "and its model")
-    src = sy.add_mutually_exclusive_group(required=True)
+    src = sy.add_mutually_exclusive_group()
     src.add_argument("--text", help="text to speak (Festival gives the phones and the audio)")
     src.add_argument("--phones", metavar="FILE",
                      help="phones with durations: HTK .lab, TextGrid, .csv or Festival .segs")
     src.add_argument("--transcript", help="words of --audio (pocketsphinx forced alignment)")
     sy.add_argument("--audio", metavar="WAV",
-                    help="soundtrack: with --transcript (aligned) or --phones (as it is)")
+                    help="soundtrack: with --transcript (aligned) or --phones (as it is); "
+                         "alone, the face comes from the sound itself (--from)")
+    sy.add_argument("--from", dest="audio_route", choices=("acoustic", "phones"),
+                    default=None, help="--audio without a transcript: the acoustic predictor "
+                    "(workbench acoustic PROJECT; the default, the better on GRID s1's held-out "
+                    "sentences) or phones recognised by pocketsphinx, then --method")
+    sy.add_argument("--grammar", metavar="JSGF",
+                    help="with --from phones: recognise words of this JSGF grammar (a file, "
+                         "or 'grid' for GRID's) and align them, instead of free phone decoding")
     sy.add_argument("-o", "--output", required=True, metavar="OUT.mp4")
     sy.add_argument("--method", choices=("unit", "learned"), default="unit",
                     help="unit selection from the codebook (default) or the learned "
@@ -244,6 +252,13 @@ def _print_summary(args, summary: dict, where: str, phones: bool) -> int:
 def cmd_synth(args) -> int:
     from core.synthesis import make_video
 
+    if args.text is None and args.phones is None and args.transcript is None:
+        if args.audio is None:
+            raise CommandError("give --text, --phones, --transcript with --audio, or --audio "
+                               "alone")
+        return _synth_audio_only(args)
+    if args.audio_route or args.grammar:
+        raise CommandError("--from and --grammar are for --audio without a transcript")
     if args.face is not None:
         return _synth_face(args)
     try:
@@ -257,6 +272,65 @@ def cmd_synth(args) -> int:
     except _synth_errors() as exc:
         raise CommandError(str(exc)) from None
     return _print_summary(args, summary, f"the face on {summary['composited_into']}", True)
+
+
+def _synth_audio_only(args) -> int:
+    """``workbench synth --audio FILE`` without words: :func:`core.synthesis.audio_driven.
+    make_audio_video`."""
+    from core.synthesis.audio_driven import make_audio_video
+
+    if args.face is not None:
+        raise CommandError("--face needs words or phones; leave it out with --audio alone")
+    route = args.audio_route or ("phones" if args.grammar else "acoustic")
+    try:
+        summary = make_audio_video(args.project, args.output, args.audio, route=route,
+                                   grammar=args.grammar, method=args.method,
+                                   selection=args.selection, n_best=args.n,
+                                   context=args.context, smoothing=args.smoothing,
+                                   csv_path=args.csv, background=args.background,
+                                   backdrop=args.backdrop, on_black=args.on_black,
+                                   feather=args.feather, progress=progress_bar(args))
+    except _synth_errors() as exc:
+        raise CommandError(str(exc)) from None
+    return _print_summary(args, summary, f"the face on {summary['composited_into']}",
+                          bool(summary["phones"]))
+
+
+def add_acoustic(sub) -> None:
+    """``workbench acoustic``."""
+    ac = sub.add_parser("acoustic", help="train the acoustic predictor (speech features to the "
+                        "talker's speech parameters, for synth --audio without words and "
+                        "workbench live) on the codebook's training sentences and their "
+                        "recordings; stored as PROJECT/acoustic.npz")
+    ac.add_argument("project", help="a project folder with codebook.npz and the recordings")
+    ac.add_argument("--epochs", type=int, default=40)
+    ac.add_argument("--seed", type=int, default=0)
+    ac.add_argument("--json", action="store_true")
+    ac.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    ac.set_defaults(func=cmd_acoustic)
+
+
+def cmd_acoustic(args) -> int:
+    from core.media import VideoError
+    from core.synthesis import CodebookError
+    from core.synthesis.acoustic import train_project_acoustic
+    from core.synthesis.learned import PredictorError
+
+    try:
+        pred, path = train_project_acoustic(args.project, max_epochs=args.epochs,
+                                            seed=args.seed, progress=progress_bar(args))
+    except (CodebookError, PredictorError, VideoError) as exc:
+        raise CommandError(str(exc)) from None
+    info = {"predictor": str(path), "parameters": pred.n_parameters,
+            "bytes": path.stat().st_size, **pred.info}
+    if args.json:
+        print(json.dumps(info, indent=1))
+        return 0
+    print(f"wrote {path}: {pred.n_parameters:,} weights ({path.stat().st_size / 1e6:.1f} MB), "
+          f"trained on {info['sentences']} sentences ({info['frames']} frames) in "
+          f"{info['train_seconds']:.0f} s, {info['epochs']} epochs, validation error "
+          f"{info['best_validation_mse']:.4f}")
+    return 0
 
 
 def _synth_face(args) -> int:
