@@ -254,7 +254,10 @@ def end_to_end(r: dict, known: Path, t_play: float) -> dict:
         if 0.0 <= t_rec <= len(load_audio16k(str(known))) / 16000.0:
             lat.append((drawn - (t_play + t_rec)) * 1e3)
     lat = np.array(lat)
-    return {"latency_e2e_ms_median": round(float(np.median(lat)), 1) if len(lat) else None,
+    arr = np.array(r.get("arrivals", [[0, 0.0]]), float)
+    k = np.searchsorted(arr[:, 0], lag + 1)
+    onset = float(arr[min(k, len(arr) - 1), 1] - t_play) * 1e3
+    return {"recording_start_arrived_ms": round(onset, 1),"latency_e2e_ms_median": round(float(np.median(lat)), 1) if len(lat) else None,
             "latency_e2e_ms_p95": round(float(np.percentile(lat, 95)), 1) if len(lat) else None,
             "latency_e2e_ms_max": round(float(lat.max()), 1) if len(lat) else None,
             "frames_during_playback": int(len(lat)), "recording_found_at_s": lag / 16000.0,
@@ -299,6 +302,7 @@ def live(args) -> dict | None:
             proc.terminate()
             proc.wait(10)
     r.pop("drawn", None)
+    r.pop("arrivals", None)
     r["name"] = "audio_driven_live"
     r["goal"] = {"latency_ms": 200, "fps": 25, "dropped": 0}
     r["goal_met"] = bool(r.get("latency_e2e_ms_p95", 1e9) <= 200 and r.get("dropped", 1) == 0

@@ -56,6 +56,7 @@ class LivePanel(QtWidgets.QWidget):
         self.dropped = 0
         self.drawn: list[tuple[int, float, float]] = []   # (frame, drawn wall, ready wall)
         self.t_start = None
+        self.on_first_sound = None
         lay = QtWidgets.QVBoxLayout(self)
         row = QtWidgets.QHBoxLayout()
         self.device_combo = QtWidgets.QComboBox()
@@ -142,7 +143,7 @@ class LivePanel(QtWidgets.QWidget):
         self.face = LiveFace(self.predictor, self.codebook, self.model,
                              keep_frames=self.record_check.isChecked())
         self.dropped, self.drawn = 0, []
-        self.source = QtMultimedia.QAudioSource(dev, fmt, self)
+        self.source = QtMultimedia.QAudioSource(dev, fmt)
         # 100 ms of room (with 20 ms the PulseAudio source lost two thirds of the sound);
         # read every 5 ms, so the room adds no delay
         self.source.setBufferSize(3200)
@@ -167,6 +168,9 @@ class LivePanel(QtWidgets.QWidget):
         if not data:
             return
         now = time.time()
+        if self.on_first_sound is not None:          # the stream flows
+            self.on_first_sound()
+            self.on_first_sound = None
         x = np.frombuffer(data[:len(data) // 2 * 2], "<i2").astype(np.float32) / 32768.0
         self.face.push(x, now)
         behind = self.face.available() - 2
@@ -233,7 +237,8 @@ class LivePanel(QtWidgets.QWidget):
                 "lookahead_ms": round(self.face.lookahead * 1e3, 1),
                 "draw_gap_ms_p95": round(float(np.percentile(gaps, 95)) * 1e3, 1)
                 if len(gaps) else None,
-                "drawn": [[i, round(d, 4)] for i, d, _ in self.drawn]}
+                "drawn": [[i, round(d, 4)] for i, d, _ in self.drawn],
+                "arrivals": [[n, round(w, 4)] for n, w in self.face._arrivals]}
 
 
 def run_live(args) -> int:
@@ -274,11 +279,11 @@ def run_live(args) -> int:
             return 2
     result = {}
     if args.seconds:
+        if args.ready_file:
+            panel.on_first_sound = lambda: Path(args.ready_file).write_text("listening")
         if not panel.start():
             print(f"error: {panel.info.text()}", file=sys.stderr)
             return 1
-        if args.ready_file:
-            Path(args.ready_file).write_text("listening")
 
         def finish():
             result.update(panel.stop())
