@@ -108,8 +108,14 @@ def iteration_parts(mach, fitter, k: int, img, S) -> dict:
         return float(np.dot(e, e))
     out["residual"] = _part(mach, 1e6 * _med(resid), 3 * n_pix, 3 * 4 * n_pix)
     po = fitter.algorithm == "project-out"
-    P = lev.RA if po else lev.A
+    P = lev.R if po else lev.A
     out["projection"] = _part(mach, 1e6 * _med(lambda: P @ e0), 2 * P.size, 4 * P.size)
+    if po:       # the per-iteration residual, computed only when FitResult.errors is read
+        E = np.stack([e0] * 8)
+        extra = {"deferred_residual_us_per_iteration": round(1e6 * _med(
+            lambda: E @ lev.A.T, 100) / 8, 2)}
+    else:
+        extra = {}
     lam = (lev.A @ e0).astype(np.float64)
     if not po:
         g = lev.template_gradient(lam)
@@ -162,7 +168,8 @@ def iteration_parts(mach, fitter, k: int, img, S) -> dict:
                           8 * lev.s0_Qs.size)
     total = sum(p["us"] for p in out.values())
     bound = sum(p["bound_us"] for p in out.values())
-    return {"parts": out, "sum_of_parts_us": round(total, 1), "bound_us": round(bound, 2),
+    return {"parts": out, **extra, "sum_of_parts_us": round(total, 1),
+            "bound_us": round(bound, 2),
             "n_pixels": n_pix, "n_params": nq, "n_appearance": m, "n_shape": kk}
 
 

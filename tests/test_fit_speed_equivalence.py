@@ -116,3 +116,17 @@ def test_a_diverging_start_still_stops(data):
     r = AAMFitter(model).fit(imgs[0], far)
     assert not r.converged
     assert len(r.errors) == r.n_iters + 1
+
+
+def test_deferred_errors_read_like_a_list(data):
+    model, imgs, _, starts = data
+    r = AAMFitter(model).fit(imgs[2], starts[2])
+    e = r.errors
+    assert len(e) == r.n_iters + 1 and bool(e)
+    last = e[-1]                          # always computed: no product for the others
+    assert np.isfinite(last)
+    full = list(e)
+    assert full[-1] == last and e[: 2] == full[:2] and e == full
+    np.testing.assert_allclose(np.array(e), full)
+    fresh = AAMFitter(model, algorithm="simultaneous").fit(imgs[2], starts[2]).errors
+    assert all(isinstance(v, float) for v in fresh)

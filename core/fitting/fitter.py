@@ -66,6 +66,7 @@ from __future__ import annotations
 
 import cmath
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import cv2
@@ -77,13 +78,75 @@ from core.model.face_model import FaceModel
 from core.model.warp import PiecewiseAffineWarp
 from core.shape.align import Similarity
 
-__all__ = ["AAMFitter", "FitResult", "fit_error", "ALGORITHMS"]
+__all__ = ["AAMFitter", "FitResult", "FitErrors", "fit_error", "ALGORITHMS"]
 
 ALGORITHMS = ("project-out", "simultaneous", "alternating")
 _FIX_WEIGHT = 1e6      # projection weight of a user-fixed vertex (free vertices: 1)
 _CLAMP_SD = 3.0        # shape coefficients are kept within +-3 sd (not with fixed points)
 _COARSE_EPS = 0.1      # px of the level's image: stop threshold of the coarser levels
 _PREDICT = 0.9         # stop early when moves shrink by this ratio or less (module docstring)
+
+
+class FitErrors(Sequence):
+    """:attr:`FitResult.errors`: a sequence of floats (``len``, indexing, slicing, iteration,
+    ``==`` with a list). The project-out iterations' entries are kept as their error images
+    ``e0`` and computed when first read, all of a level in one product ``E A^T`` (the
+    iteration itself needs only ``R e0``: the appearance rows are ~60% of its product, and a
+    tracker reads only the last entry, which is always computed)."""
+
+    __slots__ = ("_v", "_pending")
+
+    def __init__(self, values=()):
+        self._v: list = [float(v) for v in values]
+        self._pending: list = []
+
+    def append(self, value: float) -> None:
+        self._v.append(float(value))
+
+    def append_pending(self, A: np.ndarray, e0: np.ndarray) -> None:
+        """The residual after the best fit of the rows of ``A`` to ``e0``, computed later."""
+        self._pending.append((len(self._v), A, e0))
+        self._v.append(None)
+
+    def _resolve(self) -> None:
+        if not self._pending:
+            return
+        groups: dict[int, tuple] = {}
+        for i, A, e in self._pending:
+            groups.setdefault(id(A), (A, []))[1].append((i, e))
+        for A, items in groups.values():
+            E = np.stack([e for _, e in items])
+            with single_threaded_blas():
+                lam = E @ A.T
+            r2 = np.einsum("ij,ij->i", E, E).astype(np.float64) - np.einsum(
+                "ij,ij->i", lam, lam).astype(np.float64)
+            n = E.shape[1]
+            for (i, _), v in zip(items, r2.tolist()):
+                self._v[i] = math.sqrt(max(v, 0.0) / n)
+        self._pending = []
+
+    def __len__(self) -> int:
+        return len(self._v)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            self._resolve()
+            return self._v[i]
+        v = self._v[i]
+        if v is None:
+            self._resolve()
+            v = self._v[i]
+        return v
+
+    def __iter__(self):
+        self._resolve()
+        return iter(self._v)
+
+    def __eq__(self, other) -> bool:
+        return list(self) == list(other)
+
+    def __repr__(self) -> str:
+        return repr(list(self))
 
 
 @dataclass
@@ -114,7 +177,7 @@ class FitResult:
     pose: Similarity
     p: np.ndarray
     q: np.ndarray = None
-    errors: list[float] = field(default_factory=list)
+    errors: FitErrors = field(default_factory=FitErrors)
     n_iters: int = 0
     converged: bool = False
     level_iters: list[int] = field(default_factory=list)
@@ -319,7 +382,7 @@ class AAMFitter:
             x0, y0, x1, y1 = 0, 0, max(W, 2), max(H, 2)
         feats = [_features(img[y0:y1, x0:x1], self.greyscale)]
         origin = np.array([x0, y0], float)
-        errors: list[float] = []
+        errors = FitErrors()
         level_iters: list[int] = []
         converged = diverged = False
         state = None
@@ -485,7 +548,7 @@ class AAMFitter:
         S = ((s0_Qs @ caug).view(np.complex128) * m + tz).view(np.float64).reshape(-1, 2)
         algo = self.algorithm
         po = algo == "project-out"
-        RA, A, TTB, sim2 = lev.RA, lev.A, lev.TTB, lev.sim2
+        R, A, TTB, sim2 = lev.R, lev.A, lev.TTB, lev.sim2
         Zc = np.empty((5, len(c)))           # c = (Re w, Im w, Re wt, Im wt, 1) @ Zc
         Zc[2:] = lev.shape_Gu.T
         (u00, u01, u02), (u10, u11, u12), (u20, u21, u22), (u30, u31, u32) = \
@@ -496,14 +559,13 @@ class AAMFitter:
         for it in range(1, cap + 1):
             e0 = sample(img, S)
             e0 -= A0
-            if po:
-                both = RA @ e0
-                dc, lam_best = both[:nq].astype(np.float64), both[nq:]
+            if po:                 # dc = R e0; the residual's A e0 when it is read
+                dc = (R @ e0).astype(np.float64)
+                errors.append_pending(A, e0)
             else:
                 lam_best = A @ e0
-            r2 = float(dot(e0, e0)) - float(dot(lam_best, lam_best))
-            errors.append(float(sqrt(max(r2, 0.0) / n_pix)))
-            if not po:
+                r2 = float(dot(e0, e0)) - float(dot(lam_best, lam_best))
+                errors.append(float(sqrt(max(r2, 0.0) / n_pix)))
                 if algo == "alternating" or lam is None:
                     lam = lam_best.astype(np.float64)
                 g = lev.template_gradient(lam)
