@@ -21,7 +21,7 @@ with that ``core`` first on ``sys.path``; its worker processes inherit it) again
 checkout's, both with 2 workers, in the same run: ``track_grid_compare_subset`` on the first
 ``--subset`` (default 60) clips, baseline and new interleaved twice; with ``--all`` also
 ``track_grid_compare_all`` on all 390 clips (once each: minutes). Each has both runs' fps,
-flagged frames and the ratio new / baseline.
+flagged frames and ``ratio``, the median over the interleaved pairs of new / baseline fps.
 
 Each figure: ``median`` = wall seconds of the tracking phase, ``fps`` (frames / those
 seconds), ``wall_seconds`` of the whole run (planning, threshold learning, start-up included),
@@ -37,6 +37,8 @@ import shutil
 import sys
 import tempfile
 from pathlib import Path
+
+import numpy as np
 
 from bench._harness import report
 
@@ -132,7 +134,8 @@ def _compare(argv: list[str]) -> None:
                 out = run_with_core(core_root, "bench.bench_track_grid",
                                     ["--one", f"{kind}-{label}", "--workers", "2"] + extra)
                 runs[kind].append(out[-1])
-        med = {k: float(sorted(r["fps"] for r in v)[len(v) // 2]) for k, v in runs.items()}
+        med = {k: float(np.median([r["fps"] for r in v])) for k, v in runs.items()}
+        pair_ratios = [n["fps"] / b["fps"] for b, n in zip(runs["baseline"], runs["new"])]
         flagged = {k: [r["flagged_frames"] for r in v] for k, v in runs.items()}
         print(json.dumps({
             "name": f"track_grid_compare_{label}", "unit": "frames/s", "workers": 2,
@@ -140,7 +143,9 @@ def _compare(argv: list[str]) -> None:
             "baseline_commit": BASELINE_COMMIT[:10], "fps_baseline": [r["fps"] for r in
                                                                        runs["baseline"]],
             "fps_new": [r["fps"] for r in runs["new"]], "median_fps_baseline": med["baseline"],
-            "median_fps_new": med["new"], "ratio": round(med["new"] / med["baseline"], 3),
+            "median_fps_new": med["new"],
+            "ratio": round(float(np.median(pair_ratios)), 3),
+            "pair_ratios": [round(r, 3) for r in pair_ratios],
             "flagged_baseline": flagged["baseline"], "flagged_new": flagged["new"],
             "flagged_no_more": max(flagged["new"]) <= min(flagged["baseline"]),
             "goal": "ratio >= 2.5, flagged frames no more than the baseline's",
