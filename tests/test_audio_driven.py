@@ -114,3 +114,17 @@ def test_the_live_stream_gives_the_files_face(speech):
     assert len(got) >= n - 3
     np.testing.assert_allclose(got[:n - 3], want[:n - 3], rtol=1e-5, atol=1e-3)
     assert live.lookahead == pytest.approx(0.0725)
+
+
+def test_synth_audio_alone_without_an_acoustic_predictor_says_how_to_train_one(tmp_path):
+    import subprocess
+    import sys
+
+    sample = Path(__file__).resolve().parents[1] / "sample_project"
+    if not (sample / "codebook.npz").exists():
+        pytest.skip("no sample_project with a codebook here")
+    out = subprocess.run([sys.executable, "-m", "workbench", "synth", str(sample), "--audio",
+                          str(CLIP), "-o", str(tmp_path / "o.mp4")],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode != 0
+    assert "workbench acoustic" in out.stderr, out.stderr[-800:]
