@@ -72,15 +72,21 @@ def load_audio16k(audio, rate: int | None = None) -> np.ndarray:
     return x.astype(np.float32)
 
 
+_MEL = None
+
+
 def _mfcc(x: np.ndarray) -> np.ndarray:
     """(K, 13) MFCCs of the complete 25 ms frames of ``x`` (16 kHz), frame k at 160 k."""
     import librosa
 
     if len(x) < WIN:
         return np.zeros((0, N_MFCC), np.float32)
-    S = librosa.feature.melspectrogram(y=np.asarray(x, np.float32), sr=RATE, n_fft=WIN,
-                                       hop_length=HOP, win_length=WIN, n_mels=N_MELS,
-                                       center=False, htk=True)
+    global _MEL
+    if _MEL is None:
+        _MEL = librosa.filters.mel(sr=RATE, n_fft=WIN, n_mels=N_MELS, htk=True)
+    spec = np.abs(librosa.stft(np.asarray(x, np.float32), n_fft=WIN, hop_length=HOP,
+                               win_length=WIN, center=False)) ** 2
+    S = _MEL @ spec          # = librosa.feature.melspectrogram(..., htk=True), its basis kept
     m = librosa.feature.mfcc(S=librosa.power_to_db(S, top_db=None), n_mfcc=N_MFCC)
     return m.T.astype(np.float32)
 
