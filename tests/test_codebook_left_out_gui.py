@@ -95,3 +95,43 @@ def test_left_out_line_details_and_retrack(retrained, tmp_path, qtbot, open_wind
         assert it.toolTip().startswith(f"Frame {it.text().split(':')[0]}: ")
         assert lw.visualItemRect(it).width() <= width
     win.grab().save(str(tmp_path / "track_review.png"))
+
+
+def test_a_build_that_finds_no_tracked_sentence_says_why_and_offers_retrack(
+        retrained, tmp_path, qtbot, open_window):
+    """A retraining after which no track is current: Build fails, and the line names what is
+    left out (stale, without alignment) with Re-track these (closing Track all is safe)."""
+    from core.store import Project
+
+    d = tmp_path / "p"
+    shutil.copytree(retrained, d)
+    with Project.open(d) as p:
+        p.add_model(p.load_model(p.models()[-1]), "third")
+    win = open_window(d, size=(1300, 850))
+    s = win.session
+    assert s.model_row.name == "third"
+    s.set_media(s.project.get_media("bbaf3s"))
+    win.show_view("Codebook")
+    view = win.views["Codebook"]
+    with qtbot.waitSignal(view.buildFailed, timeout=120000) as sig:
+        qtbot.mouseClick(view.build_button, LEFT)
+    assert "no training sentence" in sig.args[0]
+    info = view.info
+    assert info.isVisible() and info.failed
+    assert info.left_out_label.text() == (
+        f"Build found no training sentence to use: {len(TRAIN) + 3} recordings left out (3 "
+        f"stale: tracked by an older model, {len(TRAIN)} without alignment); re-track them, "
+        "then Build")
+    assert info.retrack_button.isVisible()
+    qtbot.mouseClick(info.retrack_button, LEFT)
+    dlg = view.track_all_dialog
+    assert dlg.checked() == ["bbaf3s", "bbizzn", "lrarzn"]
+    dlg.close()                                  # QDialog.done was shadowed: this crashed
+    qtbot.wait(50)
+    assert not dlg.isVisible() if not _deleted(dlg) else True
+
+
+def _deleted(obj) -> bool:
+    import shiboken6
+
+    return not shiboken6.isValid(obj)

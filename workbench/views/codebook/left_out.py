@@ -142,8 +142,10 @@ class CodebookInfo(QtWidgets.QWidget):
         lay.setColumnStretch(0, 1)
         self.set_codebook(None)
 
+    failed = False         # the line is about a failed Build (set_failed), not the codebook
+
     def set_codebook(self, codebook, tracked_since: int = 0) -> None:
-        self.codebook = codebook
+        self.codebook, self.failed = codebook, False
         self.setVisible(codebook is not None)
         if codebook is None:
             self.entries = []
@@ -153,6 +155,38 @@ class CodebookInfo(QtWidgets.QWidget):
         self.compare_label.setText(compare_text(codebook))
         self.details_button.setVisible(bool(self.entries))
         self.retrack_button.setVisible(bool(self.retrack_names()))
+
+    def set_failed(self, entries: list[dict]) -> None:
+        """A Build failed for want of tracked sentences: what the project leaves out now
+        (``left_out_recordings`` of the latest model, as dicts), with Re-track these."""
+        out = [x for x in entries if x.get("reason") != "held out"]
+        self.failed = True
+        self.entries = list(entries)
+        if not out:
+            self.left_out_label.setText("Every recording is now tracked by the current model: "
+                                        "press Build")
+            self.details_button.setVisible(bool(entries))
+            self.retrack_button.setVisible(False)
+            self.setVisible(True)
+            return
+        counts: dict[str, int] = {}
+        for x in out:
+            counts[x["reason"]] = counts.get(x["reason"], 0) + 1
+        order = list(REASON_TEXT)
+        why = ", ".join(f"{counts[r]} {REASON_TEXT.get(r, r)}" for r in sorted(
+            counts, key=lambda r: order.index(r) if r in order else len(order)))
+        self.left_out_label.setText(f"Build found no training sentence to use: {len(out)} "
+                                    f"recordings left out ({why})"
+                                    + ("; re-track them, then Build" if self.retrack_names()
+                                       else ""))
+        cb = self.codebook
+        built_on = None if cb is None else cb.settings.get("model_id")
+        self.compare_label.setText("" if cb is None else "The codebook shown is the one built "
+                                   "before" + (f" (on model id {built_on})." if built_on
+                                               is not None else "."))
+        self.details_button.setVisible(True)
+        self.retrack_button.setVisible(bool(self.retrack_names()))
+        self.setVisible(True)
 
     def retrack_names(self) -> list[str]:
         """The left-out recordings re-tracking would bring in (stale, untracked, partly)."""

@@ -221,6 +221,8 @@ class CodebookView(QtWidgets.QWidget):
         if "codebook" in kinds and path is not None and not self.is_building() \
                 and _stamp(path) != self._shown_stamp:
             self.load()
+        elif set(kinds) & {"tracks", "model"} and self.info.failed:
+            self._show_left_out_now()
         elif set(kinds) & {"tracks", "model"} and self.codebook is not None:
             self.info.set_codebook(self.codebook, self.tracked_since())
 
@@ -244,6 +246,13 @@ class CodebookView(QtWidgets.QWidget):
             return 0
         return sum(st.state == "current" for st in states.values())
 
+    def _retracked(self) -> None:
+        self.session.poll_changes()
+        if self.info.failed:
+            self._show_left_out_now()
+        elif self.codebook is not None:
+            self.info.set_codebook(self.codebook, self.tracked_since())
+
     def retrack(self, names=None):
         """Track all... with ``names`` (default the left-out ones re-tracking brings in)
         checked; when it finishes the line counts them as tracked since."""
@@ -253,8 +262,7 @@ class CodebookView(QtWidgets.QWidget):
             return None
         names = self.info.retrack_names() if names is None else list(names)
         dlg = TrackAllDialog(self.session, names, parent=self)
-        dlg.tracked.connect(lambda _s: (self.session.poll_changes(), self.info.set_codebook(
-            self.codebook, self.tracked_since()) if self.codebook is not None else None))
+        dlg.tracked.connect(lambda _s: self._retracked())
         dlg.setAttribute(QtCore.Qt.WidgetAttribute.WA_DeleteOnClose)
         self.track_all_dialog = dlg
         dlg.open()
@@ -545,7 +553,23 @@ class CodebookView(QtWidgets.QWidget):
         self._say(f"Building the codebook failed: {message}")
         if self.codebook is None:
             self.message.setText(f"Building the codebook failed:\n{message}")
+        if "no training sentence" in message:     # for want of tracks: say which, offer them
+            self._show_left_out_now()
         self.buildFailed.emit(message)
+
+    def _show_left_out_now(self) -> None:
+        """After a failed Build: which of the talker's recordings the latest model's tracks
+        leave out, and why, with Re-track these (the usual cause: a retraining)."""
+        from core.store.provenance import left_out_recordings
+
+        p, talker = self.session.project, self.build_talker()
+        if p is None or talker is None or not hasattr(p, "models"):
+            return
+        try:
+            entries = [x.to_dict() for x in left_out_recordings(p, talker)]
+        except Exception:                    # a closed or damaged store: say nothing more
+            return
+        self.info.set_failed(entries)
 
     def _on_cancelled(self) -> None:
         self.controls.set_progress(0.0)

@@ -302,11 +302,13 @@ class TrackView(AnnotateView):
     fit_model = refit
 
     def n_promoted(self) -> int:
-        """Corrected or accepted frames (user sets with provenance 'corrected') of this media."""
+        """Corrected or accepted frames (user sets with provenance 'corrected', or 'accepted':
+        an accepted proposal) of this media."""
         m, p = self.session.media, self.session.project
         if m is None or p is None:
             return 0
-        return sum(r.provenance == "corrected" for r in p.iter_landmarks(m.id, kind="user"))
+        return sum(r.provenance in ("corrected", "accepted")      # accepted proposals too
+                   for r in p.iter_landmarks(m.id, kind="user"))
 
     def accept_fit(self) -> None:
         """Promote the shown prediction (or proposal) of this frame, unchanged, to a training
