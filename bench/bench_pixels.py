@@ -23,6 +23,8 @@ landmarks' box, both from the real frame's track):
   face mask's feathered edge, mouth: the region's);
 * ``flicker``: mean absolute frame-to-frame change in the face box outside the mouth box,
   composite over the real video's (1 = as steady as the recording);
+* ``mouth_flicker``: the same in the mouth box (1 = the mouth changes from frame to frame as
+  much as the recorded one; far above 1 would be texture popping between samples);
 * ``outside_identical``: share of the pixels outside the replaced region (blend weight 0)
   equal to the recording's byte for byte;
 * ``ms_per_frame``: rendering and compositing one frame, wall clock (median over sentences;
@@ -82,7 +84,7 @@ def measure(out, real, backdrop, alphas, L):
     ``alphas`` (n, H, W) the blend weights, ``L`` (n, 68, 2) the real frames' landmarks."""
     n, H, W = out.shape[:3]
     r = {k: [] for k in ("sharp_out", "sharp_real", "mouth_ssim", "face_ssim", "mouth_psnr",
-                         "face_psnr", "seam", "seam_ref", "flick_out", "flick_real",
+                         "face_psnr", "seam", "seam_ref", "flick_out", "flick_real", "mflick_out", "mflick_real",
                          "same", "outside")}
     for i in range(n):
         go, gr, gb = grey(out[i]), grey(real[i]), grey(backdrop[i])
@@ -110,6 +112,9 @@ def measure(out, real, backdrop, alphas, L):
             fm[my0:my1, mx0:mx1] = False
             r["flick_out"].append(np.abs(go - grey(out[i - 1]))[fm].mean())
             r["flick_real"].append(np.abs(gr - grey(real[i - 1]))[fm].mean())
+            po, pr = grey(out[i - 1]), grey(real[i - 1])
+            r["mflick_out"].append(np.abs(mo - po[my0:my1, mx0:mx1]).mean())
+            r["mflick_real"].append(np.abs(mr - pr[my0:my1, mx0:mx1]).mean())
     return r
 
 
@@ -124,6 +129,7 @@ def summarise(rows):
         "face_psnr": round(float(cat("face_psnr").mean()), 2),
         "seam_step": round(float(cat("seam").mean() / cat("seam_ref").mean()), 3),
         "flicker": round(float(cat("flick_out").mean() / cat("flick_real").mean()), 3),
+        "mouth_flicker": round(float(cat("mflick_out").mean() / cat("mflick_real").mean()), 3),
         "outside_identical": round(float(cat("same").sum() / max(cat("outside").sum(), 1)), 6),
     }
 
@@ -197,6 +203,19 @@ def run(directory, cb, model, sentences, *, condition, figures=None, tag="grid")
         print(json.dumps(line), flush=True)
     if figures is not None and picture is not None:
         save_picture(Path(figures) / f"{tag}_{condition}.png", picture)
+        save_region(Path(figures) / f"{tag}_region.png", model, region)
+
+
+def save_region(path, model, region):
+    """The model's mean face, the speech score and the blend weight (reference frame, 3x)."""
+    mean = model.appearance.instance_image()
+    a = region.alpha(3.0)[..., None]
+    S = np.repeat(np.clip(region.score, 0, 1)[..., None], 3, 2)
+    tiles = [mean, S, mean * a + 0.25 * mean * (1 - a)]
+    img = (np.clip(np.concatenate(tiles, 1), 0, 1) * 255).astype(np.uint8)
+    img = cv2.resize(img, None, fx=3, fy=3, interpolation=cv2.INTER_NEAREST)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(path), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
 
 
 def save_picture(path, picture):

@@ -23,8 +23,10 @@ import numpy as np
 
 __all__ = ["SampleChoice", "MouthSamples", "select_samples", "load_samples", "mouth_samples"]
 
-#: a jump to another recorded frame costs this much squared distance (sd units^2).
-SWITCH_COST = 0.5
+#: a jump to another recorded frame costs this much squared distance (sd units^2): on GRID
+#: s1's held-out sentences 0.5 gave a new run every 1.7 frames (mean distance 0.98 sd), 2.0
+#: every 2.7 frames (1.08 sd), 8.0 every 3.7 (1.18 sd).
+SWITCH_COST = 2.0
 CANDIDATES = 12
 
 
@@ -174,9 +176,8 @@ def load_samples(directory, codebook, model, choice: SampleChoice, *,
                 continue
             try:
                 with VideoReader(path) as reader:
-                    lo, hi = min(want), max(want) + 1
-                    for f, img in zip(range(lo, hi), reader.iter_frames(lo, hi)):
-                        if f in want:
+                    for lo, hi in _runs([f for f in want if f not in got]):
+                        for f, img in zip(range(lo, hi), reader.iter_frames(lo, hi)):
                             got[f] = cache[(s, f)] = img
             except VideoError as exc:
                 notes.append(f"{path}: {exc}; model pixels on {len(at)} frames")
@@ -190,6 +191,18 @@ def load_samples(directory, codebook, model, choice: SampleChoice, *,
                 images[i] = got[int(f)]
                 points[i] = pts[j]
     return MouthSamples(choice, images, points, notes)
+
+
+def _runs(frames: list[int], gap: int = 3) -> list[tuple[int, int]]:
+    """``[(start, stop), ...]`` covering sorted ``frames``, joining runs ``gap`` frames apart
+    (decoding a few frames is cheaper than another seek)."""
+    out: list[list[int]] = []
+    for f in frames:
+        if out and f - out[-1][1] <= gap:
+            out[-1][1] = f + 1
+        else:
+            out.append([f, f + 1])
+    return [(a, b) for a, b in out]
 
 
 def mouth_samples(directory, codebook, model, params: np.ndarray, *, exclude=()) -> MouthSamples:
