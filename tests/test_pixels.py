@@ -136,3 +136,44 @@ def test_renderer_names_and_on_black_the_whole_face(talker):
                            renderer="mouth"))
     for u, v in zip(a, b):
         np.testing.assert_array_equal(u, v)
+
+
+def test_the_command_line_offers_the_renderers():
+    from workbench.cli.program import build_parser
+
+    args = build_parser().parse_args(["synth", "p", "--text", "x", "-o", "o.mp4"])
+    assert args.renderer == "mouth"
+    args = build_parser().parse_args(["synth", "p", "--text", "x", "-o", "o.mp4",
+                                      "--renderer", "whole-face"])
+    assert args.renderer == "whole-face"
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["synth", "p", "--text", "x", "-o", "o.mp4",
+                                   "--renderer", "sharp"])
+
+
+def test_the_preview_of_a_held_out_sentence_keeps_the_recordings_eyes(talker):
+    """The Synthesis view's preview (compute_utterance) in the talker's video: with the mouth
+    renderer the eyes are the backdrop's own pixels; with the whole face they are the model's."""
+    from core.synthesis.utterance import compute_utterance
+
+    store, cb, model = talker
+    sid = next(s for s, sp in zip(cb.sentences, cb.splits) if sp == "test")
+    from core.synthesis.sources import sentence_video
+
+    req = {"mode": "heldout", "sentence": sid, "video": str(sentence_video(store, sid))}
+    got = {}
+    for r in ("mouth", "whole-face"):
+        got[r] = compute_utterance(req, cb, model, composite={"directory": str(store),
+                                                              "renderer": r})
+    utt = got["mouth"]
+    assert utt.backdrop == sid
+    P = np.asarray(cb.poses[sid], float)
+    own = np.asarray(cb.trajectories[sid].values, float)
+    i = 12
+    pts = landmark_track(model, own[i:i + 1, :cb.n_shape], P[i:i + 1])[0]
+    y0, x0 = np.floor(pts[36:48].min(0)[::-1]).astype(int) - 1
+    y1, x1 = np.ceil(pts[36:48].max(0)[::-1]).astype(int) + 1
+    frame = utt.original_frames[i]
+    np.testing.assert_array_equal(utt.frames[i][y0:y1, x0:x1], frame[y0:y1, x0:x1])
+    assert (got["whole-face"].frames[i][y0:y1, x0:x1] != frame[y0:y1, x0:x1]).any()
+    assert not (utt.frames[i] == frame).all()                    # the mouth is drawn
