@@ -102,6 +102,23 @@ class LiveFace:
             self._app0 = pca.reconstruct(P0[k:]).astype(np.float32)
             self._appJ = (J[:, k:] @ pca.components).astype(np.float32)
 
+    def warm_up(self) -> float:
+        """Run every step of a frame once on silence (librosa's import and first call, the
+        network, the drawing) without touching the stream; returns the seconds it took. Call
+        it before the sound starts: the first frame otherwise stalls the caller for seconds
+        (librosa's import under load), while the sound device's buffer fills with a backlog
+        a live source never catches up on."""
+        t0 = time.perf_counter()
+        c = _mfcc(np.zeros(WIN + 4 * HOP, np.float32))
+        w = self.win
+        n = w.past + w.ahead + 1
+        F = np.concatenate([np.repeat(c[:1], n, 0), np.zeros((n, c.shape[1]), np.float32)], 1)
+        z = self.predictor.predict(F.reshape(1, -1))[0]
+        if self.render and self.model is not None:
+            params = self.codebook.speech.from_coords(z[None])[0]
+            self._draw(np.clip(params, -self.lim, self.lim), z)
+        return time.perf_counter() - t0
+
     # ------------------------------------------------------------------ input
     def push(self, x16: np.ndarray, arrived: float | None = None) -> None:
         """Append 16 kHz float samples that arrived at wall time ``arrived`` (now)."""

@@ -18,7 +18,10 @@ from pathlib import Path
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
-__all__ = ["LivePanel", "audio_inputs", "run_live"]
+__all__ = ["LivePanel", "audio_inputs", "run_live", "BUFFER_BYTES", "MAX_HELD_S"]
+
+BUFFER_BYTES = 32000   #: the source's room: 1 s of 16 kHz 16-bit mono
+MAX_HELD_S = 0.3       #: the stream behind the wall clock by more: the source is reopened
 
 
 def audio_inputs():
@@ -142,16 +145,13 @@ class LivePanel(QtWidgets.QWidget):
             return False
         self.face = LiveFace(self.predictor, self.codebook, self.model,
                              keep_frames=self.record_check.isChecked())
-        self.dropped, self.drawn = 0, []
-        self.source = QtMultimedia.QAudioSource(dev, fmt)
-        # 100 ms of room (with 20 ms the PulseAudio source lost two thirds of the sound);
-        # read every 5 ms, so the room adds no delay
-        self.source.setBufferSize(3200)
-        self.io = self.source.start()
-        if self.io is None or self.source.error().name != "NoError":
-            self.info.setText(f"cannot open {dev.description()} ({self.source.error()}, "
-                              f"{self.io!r})")
-            self.source = None
+        # every step once before the sound flows: the first frame used to stall the program
+        # for seconds (librosa's import), and the source never caught up on that backlog
+        self.info.setText("preparing the face ...")
+        self.warm_up_s = self.face.warm_up()
+        self.dropped, self.drawn, self.resyncs, self.skipped_s = 0, [], 0, 0.0
+        self._dev, self._fmt = dev, fmt
+        if not self._open():
             return False
         self._poll = QtCore.QTimer(self)
         self._poll.setTimerType(QtCore.Qt.TimerType.PreciseTimer)
@@ -161,6 +161,27 @@ class LivePanel(QtWidgets.QWidget):
         self.info.setText(f"listening to {dev.description()}")
         return True
 
+    def _open(self) -> bool:
+        """Open the sound source (again, after a backlog: :meth:`_read`)."""
+        from PySide6 import QtMultimedia
+
+        self.source = QtMultimedia.QAudioSource(self._dev, self._fmt)
+        # a second of room: a stall of the program up to that long is read in one go when it
+        # ends (and the late frames skipped); with 100 ms, PulseAudio kept what did not fit
+        # and delivered it at the real rate ever after, a latency that never went away.
+        # The room adds no delay: the sound is read as soon as it is in (readyRead, and a
+        # 5 ms poll).
+        self.source.setBufferSize(BUFFER_BYTES)
+        self.io = self.source.start()
+        if self.io is None or self.source.error().name != "NoError":
+            self.info.setText(f"cannot open {self._dev.description()} "
+                              f"({self.source.error()}, {self.io!r})")
+            self.source = self.io = None
+            return False
+        self.io.readyRead.connect(self._read)
+        self._since = None                    # (wall time, samples) of the stream's first read
+        return True
+
     def _read(self) -> None:
         if self.io is None:
             return
@@ -168,6 +189,20 @@ class LivePanel(QtWidgets.QWidget):
         if not data:
             return
         now = time.time()
+        n = len(data) // 2
+        if self._since is None:
+            self._since = (now, self.face.n_samples if self.face else 0)
+        else:
+            t0, n0 = self._since
+            held = (now - t0) - (self.face.n_samples + n - n0) / 16000.0
+            if held > MAX_HELD_S:
+                # sound is held back somewhere (a stall longer than the room): start the
+                # source afresh rather than run that much behind for ever
+                self.resyncs += 1
+                self.skipped_s += held
+                self.source.stop()
+                self._open()
+                return
         if self.on_first_sound is not None:          # the stream flows
             self.on_first_sound()
             self.on_first_sound = None
@@ -228,6 +263,9 @@ class LivePanel(QtWidgets.QWidget):
         sec = self.face.n_samples / 16000.0
         gaps = np.diff([d for _, d, _ in self.drawn]) if n > 1 else np.zeros(0)
         return {"frames": n, "dropped": int(self.dropped),
+                "resyncs": int(getattr(self, "resyncs", 0)),
+                "skipped_s": round(float(getattr(self, "skipped_s", 0.0)), 3),
+                "warm_up_s": round(float(getattr(self, "warm_up_s", 0.0)), 3),
                 "sound_seconds": round(sec, 3),
                 "fps_held": round(n / max(self.face.next_index, 1) * self.face.fps, 2),
                 "fps_wall": round((n - 1) / max(self.drawn[-1][1] - self.drawn[0][1], 1e-9), 2)
