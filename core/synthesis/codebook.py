@@ -22,9 +22,15 @@ Symbols (paper -> code)
              and the mean, ``A_o = int_0^1 sum_m w_m |X_o,m(tau) - P^i_m(tau)| dtau`` over
              normalised time ``tau``, by the trapezoid rule over the ``N`` samples.
 ``v_i``      ``v``: grows with the spread of ``A_o`` over the observations of phoneme ``i``,
-             scaled so that the mean of ``v`` is 1. The default is the standard deviation
-             (``v_statistic="sd"``); the paper's literal "proportional to the variance" is
-             ``"variance"``, and ``"none"`` sets v = 1. Why the sd: on the sample talker the
+             scaled so that the mean of ``v`` is 1. The default is ``"none"`` (v = 1): the
+             phonemes are compared on the speech part (:mod:`core.synthesis.speech_space`),
+             where what is left of the context's variation is mostly articulation the phones
+             do not predict, and v then pulls apart phonemes that look alike: on GRID s1's
+             speech part /d/ (106 observations) and /t/ (343) are each other's nearest
+             (0.986) with v = 1, while the sd puts /d/ nearest /ih/ and the variance /t/
+             nearest /eh/. ``"sd"`` (the default before the speech split) and the paper's
+             literal "proportional to the variance" (``"variance"``) remain. Why the sd was
+             chosen on all parameters: on the sample talker the
              variance spans 0.14..2.37 and, being squared again in Eq. 3, shrinks the most
              consistent phonemes towards the mean face so hard that /f/'s nearest becomes /m/;
              the sd keeps the paper's ordering (more context variation, larger v) and its
@@ -398,7 +404,7 @@ def _observations(ids, splits, alignments, trajs, scale, n_samples) -> Observati
 
 
 def build_codebook(project_dir, *, n_samples: int = 5, shape_weight: float = 0.5,
-                   gamma: float | None = None, v_statistic: str = "sd",
+                   gamma: float | None = None, v_statistic: str = "none",
                    landmarks_source: LandmarksSource = truth_landmarks,
                    progress: ProgressFn | None = None, cancel: CancelFn | None = None) -> Codebook:
     """Build the synthesis codebook of a sample project (not saved; see :meth:`Codebook.save`).
@@ -410,8 +416,8 @@ def build_codebook(project_dir, *, n_samples: int = 5, shape_weight: float = 0.5
     n_samples : ``N``, samples per sub-trajectory (the paper uses 5).
     shape_weight : share of ``w`` given to the shape parameters (the rest to appearance).
     gamma : Eq. 4's ``gamma``; default ``ln 2 / median`` off-diagonal ``D``.
-    v_statistic : ``v`` from the ``"sd"`` of the areas (default), their ``"variance"`` (the
-        paper's literal wording) or ``"none"`` (see the module docstring).
+    v_statistic : ``"none"`` (v = 1, default), ``v`` from the ``"sd"`` of the areas, or their
+        ``"variance"`` (the paper's literal wording); see the module docstring.
     landmarks_source : each sentence's frame landmarks (default the ground truth; or a tracker's).
     progress, cancel : see :mod:`core.media.progress`; cancelling raises ``Cancelled``.
     """

@@ -52,7 +52,8 @@ Rows
                silence 0.5), ``theta`` 14 /s before the centre and 16 /s after; chosen a priori
                (not fitted to these sentences), and not the talker's own values.
 ``N=1..``      the synthesiser (:func:`core.synthesis.synthesize_parameters`, GCV smoothing).
-``search``     the sentence-level search (:mod:`core.synthesis.sentence_search`, 3 paths).
+``search``     the sentence-level search (:mod:`core.synthesis.sentence_search`) at its
+               defaults (:data:`core.synthesis.methods.DEFAULTS`: 5 paths, C = 2).
 ``linear``     baseline: the 15-frame window of one-hot phones through ridge regression to the
                speech part (:func:`core.synthesis.learned.train_linear`, trained here).
 ``learned``    the project's sliding-window network (:mod:`core.synthesis.learned`).
@@ -340,9 +341,11 @@ def evaluate(codebook, model, *, project_dir=None, n_values: Sequence[int] = (1,
                 raise EvaluationError(f"{sid}: synthesis used non-training sentences {bad}")
             notes.update(f"{sid}: {x}" for x in res.notes)
             runs[f"N={n}"] = res.params
-        if search:
-            res = synthesize_parameters(cb, segs, context=context, smoothing=smoothing, fps=fps,
-                                        exclude_sentences=(sid,), method="search")
+        if search:                       # at its own defaults (methods.DEFAULTS)
+            from core.synthesis.methods import synthesize
+
+            res = synthesize(cb, segs, selection="search", smoothing=smoothing, fps=fps,
+                             exclude_sentences=(sid,))
             if {e.sentence for c in res.choices for e in c.examples} - train:
                 raise EvaluationError(f"{sid}: the search used non-training sentences")
             runs["search"] = res.params

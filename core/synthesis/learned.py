@@ -45,6 +45,9 @@ OUTPUT_FRAMES = 2
 HIDDEN = (512, 512)
 #: L2 penalty of the network's weights.
 ALPHA = 1e-3
+#: epochs without a better validation error before training stops (the best is kept: on
+#: GRID s1 the validation error is lowest after 3 epochs and only rises after).
+PATIENCE = 3
 
 
 class PredictorError(ValueError):
@@ -250,7 +253,7 @@ def train_predictor(codebook, *, input_frames: int = INPUT_FRAMES,
 
 def fit_network(X: np.ndarray, Y: np.ndarray, Xv: np.ndarray, Yv: np.ndarray, *,
                 hidden=HIDDEN, alpha: float = ALPHA, max_epochs: int = 60, seed: int = 0,
-                reporter: Reporter | None = None, patience: int = 6):
+                reporter: Reporter | None = None, patience: int | None = None):
     """The network of :func:`train_predictor` fitted to any inputs ``X`` (n, d_in) and targets
     ``Y`` (n, d_out), early-stopped on ``(Xv, Yv)``: ``(weights, biases, (x_mean, x_sd,
     y_mean, y_sd), validation history, best validation error)`` (standardised units).
@@ -262,6 +265,7 @@ def fit_network(X: np.ndarray, Y: np.ndarray, Xv: np.ndarray, Yv: np.ndarray, *,
     from sklearn.neural_network import MLPRegressor
 
     rep = reporter or Reporter(None, None)
+    patience = PATIENCE if patience is None else int(patience)
     xm, xs = X.mean(0), X.std(0) + 1e-3
     ym, ys = Y.mean(0), Y.std(0) + 1e-6
     Xn, Yn = ((X - xm) / xs).astype(np.float32), ((Y - ym) / ys).astype(np.float32)

@@ -56,7 +56,7 @@ def _frame_landmarks(project, media, kind: str, source: str | None) -> np.ndarra
 
 def build_talker_codebook(project, talker: str, *, model=None, landmarks: str = "tracked",
                           n_samples: int = 5, shape_weight: float = 0.5,
-                          gamma: float | None = None, v_statistic: str = "sd",
+                          gamma: float | None = None, v_statistic: str = "none",
                           progress: ProgressFn | None = None,
                           cancel: CancelFn | None = None) -> Codebook:
     """Build the codebook of ``talker`` (media whose ``source`` it is) from ``project`` (a

@@ -35,9 +35,10 @@ def add_codebook(sub) -> None:
                     help="share of the parameter weights w given to shape (default 0.5)")
     cb.add_argument("--gamma", type=float,
                     help="gamma of Eq. 4 (default: ln 2 / median distance)")
-    cb.add_argument("--v-statistic", choices=("variance", "sd", "none"), default="sd",
-                    help="context weight v from the sd of the areas (default), their variance "
-                         "(the paper's wording), or none (v = 1)")
+    cb.add_argument("--v-statistic", choices=("variance", "sd", "none"), default="none",
+                    help="context weight v of Eq. 3: none (v = 1, the default on the speech "
+                         "part), from the sd of the areas, or their variance (the paper's "
+                         "wording)")
     cb.add_argument("--json", action="store_true")
     cb.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     cb.set_defaults(func=cmd_codebook)
