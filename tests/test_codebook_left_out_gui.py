@@ -42,6 +42,10 @@ def test_left_out_line_details_and_retrack(retrained, tmp_path, qtbot, open_wind
     assert _item(box, "bbal7s")[1] == "bbal7s: not tracked; track it"
     assert win.views["Track"].media_box.itemText(box.findData(s.project.get_media(
         "bbizzn").id)).endswith("stale track)")
+    win.show_view("Annotate")
+    s.set_media(s.project.get_media("lrarzn"))
+    qtbot.wait(50)
+    assert box.width() >= box.fontMetrics().horizontalAdvance(box.currentText())  # whole
     # Build: the line says what it left out and why
     s.set_media(s.project.get_media("bbaf3s"))
     win.show_view("Codebook")
@@ -71,6 +75,10 @@ def test_left_out_line_details_and_retrack(retrained, tmp_path, qtbot, open_wind
     assert track.isVisible() and track.checked() == ["bbizzn", "lrarzn"]
     with qtbot.waitSignal(track.tracked, timeout=240000):
         qtbot.mouseClick(track.track_button, LEFT)
+    h = track.table.horizontalHeader()
+    for i in range(track.table.rowCount()):           # the new states whole, one line each
+        text = track.table.item(i, 1).text()
+        assert h.sectionSize(1) >= h.fontMetrics().horizontalAdvance(text), text
     track.close()
     qtbot.waitUntil(lambda: "2 of them tracked by the current model since: Build again"
                     in info.left_out_label.text(), timeout=10000)

@@ -15,6 +15,9 @@ def build(view) -> QtWidgets.QHBoxLayout:
     bar = QtWidgets.QHBoxLayout()
     view.media_box = QtWidgets.QComboBox()
     view.media_box.setMinimumWidth(140)
+    # as wide as its longest entry ("bbizzn (75 frames held out, stale track)"), never cut
+    view.media_box.setSizeAdjustPolicy(
+        QtWidgets.QComboBox.SizeAdjustPolicy.AdjustToContents)
     view.media_box.activated.connect(view._pick_media)
     bar.addWidget(QtWidgets.QLabel("Media"))
     bar.addWidget(view.media_box)

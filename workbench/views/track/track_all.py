@@ -60,6 +60,7 @@ class TrackAllDialog(QtWidgets.QDialog):
         self.table.setHorizontalHeaderLabels(COLUMNS)
         self.table.horizontalHeader().setStretchLastSection(True)
         self.table.setEditTriggers(QtWidgets.QAbstractItemView.EditTrigger.NoEditTriggers)
+        self.table.setWordWrap(False)           # one line a row; long texts elide, tooltips
         lay.addWidget(self.table, 1)
         self.summary = QtWidgets.QLabel("")
         self.summary.setWordWrap(True)
@@ -205,6 +206,7 @@ class TrackAllDialog(QtWidgets.QDialog):
         for name, st in self.states.items():
             self.table.item(self._row(name), 1).setText(st.describe())
             self.table.item(self._row(name), 1).setToolTip(st.describe())
+        fit_columns(self.table, cap=420)        # the new texts whole, not wrapped and cut
 
     def done(self, result: int) -> None:
         """Closed while tracking: the run goes on in the background (Cancel stops it) and the
