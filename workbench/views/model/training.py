@@ -137,7 +137,8 @@ class TrainPanel(QtWidgets.QGroupBox):
     cancelled = QtCore.Signal()
 
     def __init__(self, session, training_data: Optional[TrainingData] = None, parent=None):
-        super().__init__("Train from the project's manual and corrected landmarks", parent)
+        super().__init__("Train from the project's placed, corrected and accepted landmarks",
+                         parent)
         self.session = session
         self.training_data = training_data
         self.show_dialogs = True
