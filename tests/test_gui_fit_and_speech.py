@@ -64,6 +64,7 @@ def test_import_table_headers_are_whole_and_cells_have_tooltips(qtbot, tmp_path)
         shutil.copy(CLIPS / f"{c}.mpg", rec)
         shutil.copy(CLIPS / f"{c}.align", rec)
     (rec / "notes.txt").write_text("not a recording")
+    (rec / "broken.mpg").write_bytes(b"\x00\x01garbage" * 200)
     with Project.create(tmp_path / "p") as p:
         s = Session()
         s.project = p
@@ -73,9 +74,10 @@ def test_import_table_headers_are_whole_and_cells_have_tooltips(qtbot, tmp_path)
         qtbot.waitExposed(dlg)
         _headers_whole(dlg.table)                       # before any row
         dlg.add_paths([str(rec)])
-        qtbot.waitUntil(lambda: dlg.table.rowCount() == 2 and not dlg.job_bar.busy(),
+        qtbot.waitUntil(lambda: dlg.table.rowCount() == 3 and not dlg.job_bar.busy(),
                         timeout=60000)
         _headers_whole(dlg.table)
+        assert dlg.summary.text().endswith("; 1 will not be imported (see What will happen).")
         for i in range(dlg.table.rowCount()):
             for j in range(dlg.table.columnCount()):
                 it = dlg.table.item(i, j)
@@ -83,6 +85,10 @@ def test_import_table_headers_are_whole_and_cells_have_tooltips(qtbot, tmp_path)
         assert all(dlg.table.horizontalHeaderItem(j).toolTip()
                    for j in range(dlg.table.columnCount()))
         dlg.grab().save(str(tmp_path / "import.png"))
+        with qtbot.waitSignal(dlg.imported, timeout=120000):
+            dlg.start_import()
+        assert dlg.summary.text().startswith("Imported 2 of 3 recordings")
+        assert not dlg.import_button.isEnabled() and dlg.paths == []   # not twice
         dlg.close()
 
 

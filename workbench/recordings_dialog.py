@@ -182,10 +182,14 @@ class ImportRecordingsDialog(QtWidgets.QDialog):
                 set_cell(self.table, i, j, text)
         fit_columns(self.table)
         kinds = [r.kind for r in self.recordings]
+        refused = sum(1 for _r, _a, plan, problem in rows
+                      if plan.startswith("refused") or (problem and not keep))
         self.summary.setText(
             f"{len(rows)} recordings: {kinds.count('phones')} with phones, "
             f"{kinds.count('words')} with word times, {kinds.count('transcript')} with "
-            f"transcripts, {kinds.count('none')} without.")
+            f"transcripts, {kinds.count('none')} without"
+            + (f"; {refused} will not be imported (see What will happen)." if refused
+               else "."))
         self.import_button.setEnabled(bool(rows) and self.session.project is not None)
 
     # --- importing -----------------------------------------------------------------------
@@ -222,4 +226,6 @@ class ImportRecordingsDialog(QtWidgets.QDialog):
         lines += [f"Without speech: {r.name}: {r.note.split(': ', 1)[-1]}"
                   for r in report.results if r.without_speech]
         self.summary.setText("\n".join(lines))
+        self.import_button.setEnabled(False)   # imported: Add files or a folder to go on,
+        self.paths = []                        # which lists only the new ones
         self.imported.emit(report)
