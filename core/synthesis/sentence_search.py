@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["search_units", "search_paths", "USED_PENALTY", "unit_boundaries", "CANDIDATES", "W_DURATION", "W_JOIN", "W_VELOCITY"]
+__all__ = ["search_units", "search_paths", "best_path", "join_costs", "USED_PENALTY", "unit_boundaries", "CANDIDATES", "W_DURATION", "W_JOIN", "W_VELOCITY"]
 
 #: candidates per target phone kept for the search.
 CANDIDATES = 40
@@ -77,6 +77,31 @@ def unit_boundaries(codebook, speech) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return zs0, zs1, v0, v1
 
 
+def _rms_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(m, k) RMS over columns of the difference of every row of ``a`` (m, d) and ``b`` (k, d),
+    by ``|a|^2 + |b|^2 - 2 a.b`` (one matrix product)."""
+    d2 = (a * a).sum(1)[:, None] + (b * b).sum(1)[None] - 2.0 * (a @ b.T)
+    return np.sqrt(np.maximum(d2, 0.0) / max(a.shape[1], 1))
+
+
+def join_costs(candidates: list[np.ndarray], durations: np.ndarray, *, sentence: np.ndarray,
+               token: np.ndarray, bounds, w_join: float = W_JOIN,
+               w_vel: float = W_VELOCITY) -> list[np.ndarray]:
+    """``J`` between every pair of consecutive phones' candidates: (m_{k-1}, m_k) each
+    (module docstring), computed once per sentence for every path."""
+    zs0, zs1, v0, v1 = bounds
+    out = []
+    for k in range(1, len(candidates)):
+        a, b = candidates[k - 1], candidates[k]
+        d = max(float(durations[k]), 1e-3)
+        J = w_join + _rms_distance(zs1[a], zs0[b]) + w_vel * d * _rms_distance(v1[a], v0[b])
+        contiguous = (sentence[a][:, None] == sentence[b][None]) & \
+            (token[a][:, None] + 1 == token[b][None])
+        J[contiguous] = 0.0
+        out.append(J)
+    return out
+
+
 def search_paths(candidates: list[np.ndarray], target_costs: list[np.ndarray],
                  durations: np.ndarray, *, n_paths: int, sentence: np.ndarray,
                  token: np.ndarray, bounds, w_join: float = W_JOIN,
@@ -85,15 +110,32 @@ def search_paths(candidates: list[np.ndarray], target_costs: list[np.ndarray],
     :data:`USED_PENALTY` more as targets, so the next path is the best one through other
     recordings where they are nearly as good (blending a few whole paths averages out one
     recording's idiosyncrasies while each path keeps its recorded transitions)."""
+    joins = join_costs(candidates, durations, sentence=sentence, token=token, bounds=bounds,
+                       w_join=w_join, w_vel=w_vel)
     costs = [np.asarray(c, float).copy() for c in target_costs]
     paths = []
     for _ in range(max(1, int(n_paths))):
-        path = search_units(candidates, costs, durations, sentence=sentence, token=token,
-                            bounds=bounds, w_join=w_join, w_vel=w_vel)
-        paths.append(path)
+        path = best_path(costs, joins)
+        paths.append([int(candidates[k][j]) for k, j in enumerate(path)])
         for k, j in enumerate(path):
-            costs[k][candidates[k] == j] += USED_PENALTY
+            costs[k][j] += USED_PENALTY
     return paths
+
+
+def best_path(target_costs: list[np.ndarray], joins: list[np.ndarray]) -> list[int]:
+    """Viterbi: the candidate index per phone minimising the target costs (m_k,) plus the
+    join costs (m_{k-1}, m_k) along the path."""
+    cost = np.asarray(target_costs[0], float).copy()
+    back = []
+    for k, J in enumerate(joins, start=1):
+        tot = cost[:, None] + J
+        arg = np.argmin(tot, axis=0)
+        back.append(arg)
+        cost = tot[arg, np.arange(J.shape[1])] + target_costs[k]
+    path = [int(np.argmin(cost))]
+    for arg in reversed(back):
+        path.append(int(arg[path[-1]]))
+    return path[::-1]
 
 
 def search_units(candidates: list[np.ndarray], target_costs: list[np.ndarray],
@@ -110,25 +152,7 @@ def search_units(candidates: list[np.ndarray], target_costs: list[np.ndarray],
     sentence, token : (n_obs,) each observation's recording and phone index in it.
     bounds : :func:`unit_boundaries` of the codebook.
     """
-    zs0, zs1, v0, v1 = bounds
-    G = len(candidates)
-    cost = np.asarray(target_costs[0], float).copy()
-    back: list[np.ndarray] = []
-    for k in range(1, G):
-        a, b = candidates[k - 1], candidates[k]
-        d = max(float(durations[k]), 1e-3)
-        gap = np.sqrt(((zs1[a][:, None] - zs0[b][None]) ** 2).mean(-1))
-        dv = np.sqrt((((v1[a][:, None] - v0[b][None]) * d) ** 2).mean(-1))
-        J = w_join + gap + w_vel * dv
-        contiguous = (sentence[a][:, None] == sentence[b][None]) & \
-            (token[a][:, None] + 1 == token[b][None])
-        J[contiguous] = 0.0
-        tot = cost[:, None] + J
-        arg = np.argmin(tot, axis=0)
-        back.append(arg)
-        cost = tot[arg, np.arange(len(b))] + np.asarray(target_costs[k], float)
-    path = [int(np.argmin(cost))]
-    for arg in reversed(back):
-        path.append(int(arg[path[-1]]))
-    path.reverse()
-    return [int(candidates[k][path[k]]) for k in range(G)]
+    joins = join_costs(candidates, durations, sentence=sentence, token=token, bounds=bounds,
+                       w_join=w_join, w_vel=w_vel)
+    path = best_path([np.asarray(c, float) for c in target_costs], joins)
+    return [int(candidates[k][j]) for k, j in enumerate(path)]
