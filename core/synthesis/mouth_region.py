@@ -12,8 +12,11 @@ standard deviation of its coordinate ``z_j``, :class:`core.synthesis.speech_spac
   gradient, but the displacement itself counts too (flat cheeks that move stay in the
   region, so no seam moves across them).
 
-``score = max(appearance / its 99th percentile, motion / its 99th percentile)``; the region
-is ``score >= threshold`` (default 0.3), closed, holes filled, its largest connected part kept.
+The pixel change (appearance change plus the mean's gradient times the displacement, RMS over
+the directions, smoothed over a tenth of the face) is normalised by its 99th percentile; the
+displacement, taken relative to the head (the eyes, brows and nose bridge), counts where it
+reaches ``MIN_MOTION`` px and ``threshold`` of its 99th percentile. The region is the score
+``>= threshold`` (default 0.3), closed, holes filled, its largest connected part kept.
 :meth:`SpeechRegion.alpha` is the blend weight in the reference frame: the region dilated by
 ``grow`` px, blurred with sigma ``feather`` px, and faded to 0 over ``edge`` px inside the
 mesh's own border (the warp's outermost pixels mix the background). Warped with the face at
@@ -36,6 +39,18 @@ __all__ = ["SpeechRegion", "speech_region", "speech_directions", "region_for"]
 
 #: default threshold on the normalised speech score.
 THRESHOLD = 0.3
+#: reference-frame px per sd below which a pixel's motion alone does not put it in the region.
+MIN_MOTION = 1.0
+
+
+def _rigid_points(model) -> np.ndarray:
+    sch = model.scheme
+    names = ("brow_right", "brow_left", "eye_right", "eye_left", "nose_bridge")
+    if sch is not None:
+        idx = [i for g in names for i in sch.groups.get(g, ())]
+        if idx:
+            return np.asarray(idx, int)
+    return np.arange(17, 48) if model.n_points == 68 else np.zeros(0, int)
 
 
 def speech_directions(model, codebook=None) -> tuple[np.ndarray, np.ndarray]:
@@ -101,7 +116,7 @@ class SpeechRegion:
             a = cv2.GaussianBlur(a, (0, 0), float(feather))
             a = np.clip((a - 0.02) / 0.96, 0.0, 1.0)    # exactly 0 far out, 1 well inside
         inside = ndimage.distance_transform_edt(self.mesh).astype(np.float32)
-        ramp = np.clip((inside - 1.0) / max(edge, 1e-6), 0.0, 1.0) if edge > 0 else \
+        ramp = np.clip((inside - 1.5) / max(edge, 1e-6), 0.0, 1.0) if edge > 0 else \
             self.mesh.astype(np.float32)
         return (a * ramp).astype(np.float32)
 
@@ -129,6 +144,9 @@ def speech_region(model, codebook=None, *, threshold: float = THRESHOLD) -> Spee
     # motion: landmark displacement in reference px, carried to the pixels barycentrically
     modes = model.shape.modes                                        # (k, n, 2) model frame
     dL = np.einsum("mk,knc->mnc", dp, modes) * float(model.reference.scale)
+    rigid = _rigid_points(model)
+    if len(rigid):                    # relative to the head (eyes, brows, nose bridge)
+        dL = dL - dL[:, rigid].mean(axis=1, keepdims=True)
     vi, bary = warp.vertex_index, warp.bary.astype(np.float64)
     dpix = np.einsum("pv,mpvc->mpc", bary, dL[:, vi])                # (m, n_pix, 2)
     mot = np.sqrt((dpix ** 2).sum(axis=(0, 2)))
@@ -146,7 +164,11 @@ def speech_region(model, codebook=None, *, threshold: float = THRESHOLD) -> Spee
     wt = cv2.GaussianBlur(warp.mask.astype(np.float32), (0, 0), max(1.0, w / 40.0))
     ch = (ch_img / np.maximum(wt, 1e-6))[warp.mask]
     norm = lambda v: v / max(float(np.percentile(v, 99)), 1e-12)
-    score = norm(ch)
+    # moving skin counts where it moves visibly: by MIN_MOTION px and by `threshold` of the
+    # largest motion (the jaw line and the cheeks with it), so the score is the larger of the
+    # two normalised measures, the motion's scaled to reach `threshold` at that displacement
+    mot_at = max(MIN_MOTION, threshold * float(np.percentile(mot, 99)))
+    score = np.maximum(norm(ch), mot * (threshold / max(mot_at, 1e-12)))
     img = lambda v: _frame(warp, v)
     S, mesh = img(score), warp.mask.copy()
     mask = _clean(S >= threshold, mesh)
