@@ -14,7 +14,8 @@ import tempfile
 import time
 from pathlib import Path
 
-__all__ = ["make_audio_video", "ROUTES", "recognised_phones"]
+__all__ = ["make_audio_video", "ROUTES", "recognised_phones", "request_route_phones",
+           "request_acoustic_result"]
 
 ROUTES = ("acoustic", "phones")
 
@@ -25,6 +26,34 @@ def recognised_phones(audio, grammar=None):
 
     rec = recognise(str(audio), grammar=grammar)
     return list(rec.phones), rec.words
+
+
+def request_route_phones(request: dict):
+    """``(segments, source, label)`` of an audio request without a transcript
+    (:func:`core.synthesis.utterance.request_phones`): ``route`` ``phones`` recognises them
+    (with ``grammar``); ``acoustic`` (the default) needs none (``source`` "acoustic
+    predictor", :func:`request_acoustic_result` makes the parameters)."""
+    audio, route = request["audio"], request.get("route") or "acoustic"
+    if route not in ROUTES:
+        raise ValueError(f"route must be one of {', '.join(ROUTES)}, got {route!r}")
+    if route == "phones":
+        segs, words = recognised_phones(audio, request.get("grammar"))
+        return segs, ("pocketsphinx words of the grammar" if request.get("grammar") else
+                      "pocketsphinx phone decoding"), words or Path(audio).name
+    if request.get("acoustic") is None:
+        raise ValueError(request.get("acoustic_why") or
+                         "no acoustic predictor in the project: train one (Train acoustic "
+                         "predictor, or workbench acoustic PROJECT), or choose 'phones "
+                         "recognised'")
+    return [], "acoustic predictor", Path(audio).name
+
+
+def request_acoustic_result(request: dict, codebook, fps: float):
+    """The :class:`core.synthesis.SynthResult` of ``request["audio"]`` by its ``"acoustic"``
+    predictor (:func:`core.synthesis.acoustic.synthesize_acoustic`)."""
+    from core.synthesis.acoustic import synthesize_acoustic
+
+    return synthesize_acoustic(request["acoustic"], codebook, str(request["audio"]), fps=fps)
 
 
 def make_audio_video(project_dir, out_mp4, audio, *, route: str = "acoustic", grammar=None,

@@ -103,13 +103,18 @@ def request_phones(request: dict, codebook, workdir) -> tuple:
         label = Path(phones).name
     elif mode == "audio":
         audio, transcript = request.get("audio"), (request.get("transcript") or "").strip()
-        if not audio or not transcript:
-            raise ValueError("choose the audio and type its transcript")
+        if not audio:
+            raise ValueError("choose the audio (its transcript is optional)")
         if not Path(audio).is_file():
             raise ValueError(f"{audio}: no such audio file")
-        segs, audio, source = utterance_phones(audio=audio, transcript=transcript,
-                                               workdir=workdir)
-        label = transcript
+        if transcript:
+            segs, audio, source = utterance_phones(audio=audio, transcript=transcript,
+                                                   workdir=workdir)
+            label = transcript
+        else:   # no words: core.synthesis.audio_driven's routes
+            from core.synthesis.audio_driven import request_route_phones
+
+            segs, source, label = request_route_phones(request)
     elif mode == "heldout":
         from core.media.video import VideoError, read_audio, write_wav
 
@@ -138,7 +143,8 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int | None = No
     """Input -> phones -> parameters (Section 4) -> frames, off the GUI thread (no Qt).
 
     ``request``: ``{"mode": "text", "text", "lts"}``, ``{"mode": "phones", "phones", "audio"}``,
-    ``{"mode": "audio", "audio", "transcript"}`` or ``{"mode": "heldout", "sentence", "video"}``.
+    ``{"mode": "audio", "audio", "transcript"}`` (no transcript: ``"route"`` ``acoustic`` with
+    the ``"acoustic"`` predictor, or ``phones``: :mod:`core.synthesis.audio_driven`) or ``{"mode": "heldout", "sentence", "video"}``.
     ``codebook`` the loaded codebook (``gamma`` re-weights it, :func:`reweight_codebook`);
     ``size`` (H, W) of the frames (None: the landmarks' extent); files go to ``workdir``.
     ``composite``: ``{"directory": project store, "feather": px}`` puts the face into the
@@ -166,9 +172,14 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int | None = No
     video = request.get("video") if sid else None
     rep.step(0.12, "unit selection")
     cb = codebook if gamma is None else reweight_codebook(codebook, gamma)
-    res = synthesize(cb, segs, method=method, selection=selection, n_best=n_best,
-                     context=context, smoothing=smoothing, fps=fps,
-                     exclude_sentences=(sid,) if sid else (), predictor=predictor)
+    if source == "acoustic predictor":      # audio alone, no phones
+        from core.synthesis.audio_driven import request_acoustic_result
+
+        res = request_acoustic_result(request, cb, fps)
+    else:
+        res = synthesize(cb, segs, method=method, selection=selection, n_best=n_best,
+                         context=context, smoothing=smoothing, fps=fps,
+                         exclude_sentences=(sid,) if sid else (), predictor=predictor)
     if len(res) == 0:
         raise SynthError("the utterance is shorter than one frame")
     end = 0.9 if video else 0.97

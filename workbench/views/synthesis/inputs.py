@@ -1,5 +1,5 @@
-"""Input panels of the Synthesis view: the input (text, phone file, audio + transcript or a
-held-out sentence) and the settings (N, C, smoothing, gamma).
+"""Input panels of the Synthesis view: the input (text, phone file, audio with or without its
+transcript, or a held-out sentence) and the settings (N, C, smoothing, gamma).
 
 They draw what they are given and emit signals; the state (codebook, model, the synthesised
 utterance, the frame shown) lives in :class:`workbench.views.synthesis.view.SynthView`.
@@ -8,11 +8,16 @@ from __future__ import annotations
 
 from PySide6 import QtCore, QtWidgets
 
-__all__ = ["InputPanel", "SettingsPanel", "MODES", "SMOOTHING"]
+__all__ = ["InputPanel", "SettingsPanel", "MODES", "SMOOTHING", "AUDIO_ROUTES"]
 
 #: input modes, in the order of the input tabs: (key, tab title).
-MODES = (("text", "Text"), ("phones", "Phone file"), ("audio", "Audio + transcript"),
+MODES = (("text", "Text"), ("phones", "Phone file"), ("audio", "Audio"),
          ("heldout", "Held-out sentence"))
+#: audio without a transcript: (combo text, route, grammar); the first is the default, as
+#: ``workbench synth --audio`` has it (core.synthesis.audio_driven, README figures)
+AUDIO_ROUTES = (("Acoustic predictor", "acoustic", None),
+                ("Phones recognised", "phones", None),
+                ("Phones recognised, GRID grammar", "phones", "grid"))
 #: smoothing choices: (combo text, key) -- "weight" uses the lambda spin box.
 SMOOTHING = (("GCV", "gcv"), ("off", "off"), ("weight \u03bb", "weight"))
 PHONE_FILTER = "Phone alignments (*.lab *.TextGrid *.textgrid *.csv *.segs);;All files (*)"
@@ -39,10 +44,15 @@ class InputPanel(QtWidgets.QTabWidget):
     ``.lab`` / TextGrid / CSV / ``.segs``, with an optional soundtrack), audio + transcript
     (pocketsphinx forced alignment), or a held-out sentence of the codebook.
 
-    Signal: ``submitted()`` (Return in a text field).
+    Without a transcript the audio goes by the chosen route (:data:`AUDIO_ROUTES`); the view's
+    wiring (:mod:`workbench.views.synthesis.any_speech`) gives the project's acoustic predictor
+    (:meth:`set_acoustic`).
+
+    Signals: ``submitted()`` (Return in a text field), ``trainAcousticClicked()``.
     """
 
     submitted = QtCore.Signal()
+    trainAcousticClicked = QtCore.Signal()
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -83,9 +93,35 @@ class InputPanel(QtWidgets.QTabWidget):
             lambda: self._pick(self.audio_edit, "Audio", AUDIO_FILTER))
         form.addRow("Audio", row)
         self.transcript_edit = QtWidgets.QLineEdit()
-        self.transcript_edit.setPlaceholderText("what is said, word for word")
+        self.transcript_edit.setPlaceholderText("optional: what is said, word for word "
+                                                "(forced alignment)")
         self.transcript_edit.returnPressed.connect(self.submitted)
+        self.transcript_edit.textChanged.connect(lambda _t: self._route_enabled())
         form.addRow("Transcript", self.transcript_edit)
+        row = QtWidgets.QWidget()
+        rl = QtWidgets.QHBoxLayout(row)
+        rl.setContentsMargins(0, 0, 0, 0)
+        self.route_combo = QtWidgets.QComboBox()
+        for text, route, grammar in AUDIO_ROUTES:
+            self.route_combo.addItem(text, (route, grammar))
+        self.route_combo.setToolTip(
+            "Without a transcript: the project's acoustic predictor maps the sound to the "
+            "face frame by frame, or pocketsphinx recognises the phones (free decoding, or "
+            "the words of GRID's grammar) for the usual synthesis")
+        self.route_combo.currentIndexChanged.connect(lambda _i: self._route_enabled())
+        self.train_acoustic_button = QtWidgets.QPushButton("Train acoustic predictor")
+        self.train_acoustic_button.setToolTip(
+            "Train the acoustic predictor on the codebook's training sentences and their "
+            "recordings (in the background) and keep it in the project (acoustic.npz)")
+        self.train_acoustic_button.clicked.connect(self.trainAcousticClicked)
+        self.acoustic_state = QtWidgets.QLabel("")
+        self.acoustic_state.setStyleSheet("color: #555;")
+        self.acoustic_state.setWordWrap(True)
+        rl.addWidget(self.route_combo, 1)
+        rl.addWidget(self.train_acoustic_button)
+        form.addRow("No transcript", row)
+        form.addRow("", self.acoustic_state)
+        self.acoustic, self.acoustic_why = None, "no project"
         self.addTab(page, MODES[2][1])
         # held-out
         page = QtWidgets.QWidget()
@@ -102,6 +138,28 @@ class InputPanel(QtWidgets.QTabWidget):
         path, _ = QtWidgets.QFileDialog.getOpenFileName(self, title, edit.text(), filt)
         if path:
             edit.setText(path)
+
+    def set_acoustic(self, predictor, why: str | None) -> None:
+        """The project's acoustic predictor (None, and ``why`` not)."""
+        self.acoustic, self.acoustic_why = predictor, why
+        if predictor is not None:
+            info = predictor.info
+            self.acoustic_state.setText(
+                f"acoustic predictor: {info.get('sentences', '?')} sentences, "
+                f"{info.get('train_seconds', 0):.0f} s to train")
+        else:
+            self.acoustic_state.setText(why or "")
+        self.train_acoustic_button.setText("Retrain acoustic predictor" if predictor else
+                                           "Train acoustic predictor")
+        self._route_enabled()
+
+    def _route_enabled(self) -> None:
+        words = bool(self.transcript_edit.text().strip())
+        self.route_combo.setEnabled(not words)
+
+    def route(self) -> tuple[str, str | None]:
+        """``(route, grammar)`` for audio without a transcript."""
+        return self.route_combo.currentData()
 
     def mode(self) -> str:
         return MODES[max(self.currentIndex(), 0)][0]
@@ -128,8 +186,11 @@ class InputPanel(QtWidgets.QTabWidget):
             return {"mode": mode, "phones": val(self.phones_edit),
                     "audio": val(self.phones_audio_edit)}
         if mode == "audio":
+            route, grammar = self.route()
             return {"mode": mode, "audio": val(self.audio_edit),
-                    "transcript": val(self.transcript_edit)}
+                    "transcript": val(self.transcript_edit), "route": route,
+                    "grammar": grammar, "acoustic": self.acoustic,
+                    "acoustic_why": self.acoustic_why}
         return {"mode": mode, "sentence": self.heldout_combo.currentData()}
 
 

@@ -1,11 +1,18 @@
 """The Synthesis view's Live mode: the talker's face speaking with the default input device.
 
+The sound is read as soon as it is in (``readyRead`` and a 5 ms poll) from a source with a
+second of room (:data:`BUFFER_BYTES`), after :meth:`core.synthesis.live.LiveFace.warm_up`:
+the multi-second delay the live benchmark measured came from the first frame stalling the
+program for seconds (librosa's import) while PulseAudio kept what did not fit the old 100 ms
+room and went on delivering it at the real rate, seconds late for ever. Should the stream still
+fall :data:`MAX_HELD_S` behind the wall clock, the source is reopened (``resyncs``).
+
 :class:`LivePanel` listens through QtMultimedia (``QAudioSource``, 16 kHz mono, PulseAudio
 here) and feeds :class:`core.synthesis.live.LiveFace`; every frame whose sound is in is drawn
 at once (25 a second of sound), with its latency (what the program adds after the sound reached
-it, plus the acoustic look-ahead) and the frame rate shown. A frame more than two frames late is
-dropped (counted). Without an input device it says so. "Record" keeps what was shown and writes
-it with the sound to an mp4 when stopped. ``workbench live PROJECT [--device NAME]`` opens it in
+it, plus the acoustic look-ahead) and the frame rate shown. After a stall, frames more than
+:data:`MAX_BEHIND` behind are skipped (counted as dropped). Without an input device it says so.
+"Record" keeps what was shown and writes it with the sound to an mp4 when stopped. ``workbench live PROJECT [--device NAME]`` opens it in
 its own window (:func:`run_live`).
 """
 from __future__ import annotations
@@ -22,6 +29,9 @@ __all__ = ["LivePanel", "audio_inputs", "run_live", "BUFFER_BYTES", "MAX_HELD_S"
 
 BUFFER_BYTES = 32000   #: the source's room: 1 s of 16 kHz 16-bit mono
 MAX_HELD_S = 0.3       #: the stream behind the wall clock by more: the source is reopened
+#: frames waiting beyond this many after a stall are skipped (counted as dropped): 4 frames,
+#: 160 ms, so a stall that still leaves a frame inside the 200 ms goal draws it
+MAX_BEHIND = 4
 
 
 def audio_inputs():
@@ -150,6 +160,7 @@ class LivePanel(QtWidgets.QWidget):
         self.info.setText("preparing the face ...")
         self.warm_up_s = self.face.warm_up()
         self.dropped, self.drawn, self.resyncs, self.skipped_s = 0, [], 0, 0.0
+        self.shown_params = []
         self._dev, self._fmt = dev, fmt
         if not self._open():
             return False
@@ -208,8 +219,8 @@ class LivePanel(QtWidgets.QWidget):
             self.on_first_sound = None
         x = np.frombuffer(data[:len(data) // 2 * 2], "<i2").astype(np.float32) / 32768.0
         self.face.push(x, now)
-        behind = self.face.available() - 2
-        if behind > 0:                          # more than two frames late: catch up
+        behind = self.face.available() - MAX_BEHIND
+        if behind > 0:                          # more than MAX_BEHIND frames late: catch up
             for _ in range(behind):
                 self.face.next_frame_params_only()
             self.dropped += behind
@@ -227,6 +238,7 @@ class LivePanel(QtWidgets.QWidget):
         self.image.repaint()
         fr.drawn = time.time()
         self.drawn.append((fr.index, fr.drawn, fr.ready))
+        self.shown_params.append(fr.params)
         if fr.index % 5 == 0:
             lat = self.latencies_ms()[-25:]
             sec = fr.index / self.face.fps
@@ -276,6 +288,7 @@ class LivePanel(QtWidgets.QWidget):
                 "draw_gap_ms_p95": round(float(np.percentile(gaps, 95)) * 1e3, 1)
                 if len(gaps) else None,
                 "drawn": [[i, round(d, 4)] for i, d, _ in self.drawn],
+                "params": [[round(float(v), 5) for v in p] for p in self.shown_params],
                 "arrivals": [[n, round(w, 4)] for n, w in self.face._arrivals]}
 
 
@@ -337,7 +350,7 @@ def run_live(args) -> int:
             result["captured_wav"] = str(wav)
             Path(args.report).write_text(json.dumps(result))
         if args.json:
-            summary = {k: v for k, v in result.items() if k != "drawn"}
+            summary = {k: v for k, v in result.items() if k not in ("drawn", "params")}
             print(json.dumps(summary, indent=1))
         return 0
     panel.start_button.setChecked(True)

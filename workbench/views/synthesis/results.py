@@ -24,9 +24,11 @@ def notes_text(utt) -> str:
     res = utt.result
     lam = "off" if res.lam is None else f"lambda {np.min(res.lam):.3g}-{np.max(res.lam):.3g}"
     s = res.settings
-    return (f"{utt.source}: {utt.label}  |  N = {s['n_best']}, C = {s['context']}, smoothing "
-            f"{lam}, gamma = {utt.gamma:.4g}" + ("  |  " + "; ".join(res.notes) if res.notes
-                                                 else ""))
+    how = (f"causal smoother a = {s.get('smooth')}" if s.get("method") == "acoustic" else
+           f"N = {s.get('n_best')}, C = {s.get('context')}, smoothing {lam}, "
+           f"gamma = {utt.gamma:.4g}")
+    return f"{utt.source}: {utt.label}  |  {how}" + ("  |  " + "; ".join(res.notes)
+                                                     if res.notes else "")
 
 
 class ResultsPanel(QtWidgets.QSplitter):
@@ -92,14 +94,14 @@ class ResultsPanel(QtWidgets.QSplitter):
         res = utt.result
         orig = utt.original_frames[utt.original_index[k]] \
             if utt.original_frames is not None else None
-        ch = res.choices[unit]
+        ch = res.choices[unit] if res.choices else None     # none: from the acoustics
         t = float(res.times[k])
         face = getattr(utt, "face_frames", None)
-        self.preview.show_frame(k, utt.frames[k], orig,
-                                f"frame {k + 1}/{len(res)}  {t:.2f} s  /{ch.target.lower()}/",
-                                None if face is None else face[k])
+        phone = f"  /{ch.target.lower()}/" if ch is not None else ""
+        self.preview.show_frame(k, utt.frames[k], orig, f"frame {k + 1}/{len(res)}  {t:.2f} s"
+                                f"{phone}", None if face is None else face[k])
         self.trajectory.set_cursor(t)
-        if select:
+        if select and ch is not None:
             self.units_table.select_unit(unit)
 
     def clear(self, audio_note: str) -> None:

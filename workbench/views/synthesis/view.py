@@ -54,6 +54,7 @@ from PySide6 import QtCore, QtWidgets
 from core.synthesis import Utterance, compute_utterance, reweight_codebook
 from workbench.jobs import Job, error_text
 from workbench.views.synthesis import loading
+from workbench.views.synthesis.any_speech import AnySpeech
 from workbench.views.synthesis.controls import MessageBar, RunBar
 from workbench.views.synthesis.export import ExportBar, ask_target, export_work
 from workbench.views.synthesis.faces import FacePicker, face_frames
@@ -194,6 +195,7 @@ class SynthView(QtWidgets.QWidget):
         self.export_bar.exportClicked.connect(lambda kind: self._export(kind, None))
         self.preview.audio_label.setText(self._audio_device_text())
         self._update_buttons()
+        self.any_speech = AnySpeech(self)     # Live mode, the acoustic predictor (issue 24)
 
     def _audio_device_text(self) -> str:
         if self.playback.device:
@@ -526,6 +528,8 @@ class SynthView(QtWidgets.QWidget):
                 self.show_frame(self.frame)
                 self._say(f"Face {name}: {len(frames)} frames")
                 self.faceRendered.emit(name)
+        elif kind == "acoustic":
+            self.any_speech.job_done(result)
         elif kind == "predictor":
             self._load_predictor()
             self._say(result[2])
@@ -541,8 +545,9 @@ class SynthView(QtWidgets.QWidget):
             self.synthesisFailed.emit(message)
         elif kind == "face":
             self._error(f"The face could not be rendered: {message}")
-        elif kind == "predictor":
-            self._error(f"Training the predictor failed: {message}")
+        elif kind in ("predictor", "acoustic"):
+            self._error(f"Training the {'acoustic ' * (kind == 'acoustic')}predictor failed: "
+                        f"{message}")
         else:
             self._error(f"Export ({kind}) failed: {message}")
             self.exportFailed.emit(kind, message)
@@ -702,6 +707,7 @@ class SynthView(QtWidgets.QWidget):
     def shutdown(self, timeout_ms: int = 15000) -> None:
         """Stop playback, cancel a running job and wait for it, remove the temporary files."""
         self.playback.stop()
+        self.any_speech.stop()
         self.run_bar.shutdown(timeout_ms)
         self._tmp.cleanup()
 
