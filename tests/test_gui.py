@@ -64,6 +64,7 @@ def test_screenshot_command_on_a_sample_folder(sample_dir, tmp_path):
 
 def test_gui_refuses_a_missing_project(tmp_path):
     env = {**os.environ, "QT_QPA_PLATFORM": "offscreen"}
-    res = subprocess.run([sys.executable, "-m", "workbench", "gui", str(tmp_path / "nope")],
-                         capture_output=True, text=True, timeout=60, env=env)
+    res = subprocess.run([sys.executable, "-m", "workbench", "gui", str(tmp_path / "nope"),
+                          "--no-create"], capture_output=True, text=True, timeout=60, env=env)
     assert res.returncode == 2 and "nope" in res.stderr and "Traceback" not in res.stderr
+    assert not (tmp_path / "nope").exists()

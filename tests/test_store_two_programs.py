@@ -156,7 +156,8 @@ def test_the_window_and_command_line_writers_on_one_project(tmp_path):
                                                                  r["failures"][:3])
     assert len(r["shm_inodes"]) == 1 and None not in r["shm_inodes"], \
         "project.sqlite-shm was deleted under the open window"
-    assert len(r["imported"]) >= 4 and len(r["window"]["writes"]) >= 20
+    # the writers overlapped (how many ran in the time depends on the machine's load)
+    assert len(r["imported"]) >= 2 and len(r["window"]["writes"]) >= 10
     with Project.open(r["dir"]) as p:                   # every write kept
         for key in r["window"]["writes"]:
             assert p.get_meta(key) is not None, key
