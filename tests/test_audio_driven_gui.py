@@ -78,7 +78,8 @@ def test_audio_without_words_trains_the_acoustic_predictor_from_the_tab(qtbot, v
     assert ip.mode() == "audio" and ip.tabText(2) == "Audio"
     qtbot.keyClicks(ip.audio_edit, str(wav))
     assert ip.route_combo.isEnabled() and ip.route() == ("acoustic", None)   # the default
-    assert "no acoustic predictor" in ip.acoustic_state.text()
+    assert ip.acoustic_state.text() == "no acoustic predictor"
+    assert "Train acoustic predictor" in ip.acoustic_state.toolTip()
     # no predictor yet: Synthesise says so and how to get one
     with qtbot.waitSignal(view.synthesisFailed, timeout=WAIT_MS) as sig:
         qtbot.mouseClick(view.synth_button, LEFT)
@@ -90,7 +91,7 @@ def test_audio_without_words_trains_the_acoustic_predictor_from_the_tab(qtbot, v
     assert view.is_busy() and view.run_bar.running_kind() == "acoustic"
     qtbot.waitUntil(lambda: not view.is_busy(), timeout=WAIT_MS)
     assert (view.directory / "acoustic.npz").exists()
-    assert ip.acoustic is not None and "acoustic predictor:" in ip.acoustic_state.text()
+    assert ip.acoustic is not None and "trained on" in ip.acoustic_state.text()
     assert ip.train_acoustic_button.text() == "Retrain acoustic predictor"
     utt = _synthesise(qtbot, view)
     _shot(view, "synth_audio_acoustic.png")

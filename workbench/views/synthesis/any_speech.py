@@ -40,6 +40,8 @@ class AnySpeech(QtCore.QObject):
         lay.insertWidget(at, self.tabs, 1)
         self.tabs.currentChanged.connect(self._tab_changed)
         view.input_panel.trainAcousticClicked.connect(lambda: self.train())
+        # the Audio tab has a third row (the route without a transcript)
+        view.input_panel.setMaximumHeight(max(view.input_panel.maximumHeight(), 124))
         # after load() has resolved the model too
         view.codebookChanged.connect(lambda _cb: QtCore.QTimer.singleShot(0, self.refresh))
         self.refresh()

@@ -116,11 +116,10 @@ class InputPanel(QtWidgets.QTabWidget):
         self.train_acoustic_button.clicked.connect(self.trainAcousticClicked)
         self.acoustic_state = QtWidgets.QLabel("")
         self.acoustic_state.setStyleSheet("color: #555;")
-        self.acoustic_state.setWordWrap(True)
         rl.addWidget(self.route_combo, 1)
+        rl.addWidget(self.acoustic_state)
         rl.addWidget(self.train_acoustic_button)
         form.addRow("No transcript", row)
-        form.addRow("", self.acoustic_state)
         self.acoustic, self.acoustic_why = None, "no project"
         self.addTab(page, MODES[2][1])
         # held-out
@@ -144,11 +143,14 @@ class InputPanel(QtWidgets.QTabWidget):
         self.acoustic, self.acoustic_why = predictor, why
         if predictor is not None:
             info = predictor.info
-            self.acoustic_state.setText(
-                f"acoustic predictor: {info.get('sentences', '?')} sentences, "
-                f"{info.get('train_seconds', 0):.0f} s to train")
+            self.acoustic_state.setText(f"trained on {info.get('sentences', '?')} sentences")
+            self.acoustic_state.setToolTip(
+                f"The project's acoustic predictor: {info.get('sentences', '?')} sentences, "
+                f"{info.get('frames', '?')} frames, {info.get('train_seconds', 0):.0f} s to "
+                "train")
         else:
-            self.acoustic_state.setText(why or "")
+            self.acoustic_state.setText("no acoustic predictor")
+            self.acoustic_state.setToolTip(why or "")
         self.train_acoustic_button.setText("Retrain acoustic predictor" if predictor else
                                            "Train acoustic predictor")
         self._route_enabled()

@@ -90,6 +90,9 @@ class LivePanel(QtWidgets.QWidget):
         self.image = QtWidgets.QLabel()
         self.image.setAlignment(QtCore.Qt.AlignmentFlag.AlignCenter)
         self.image.setMinimumSize(208, 248)
+        self.image.setText("Start: the talker's face speaking with the sound input, frame by "
+                           "frame, its latency below")
+        self.image.setStyleSheet("color: #777;")
         lay.addWidget(self.image, 1)
         self.info = QtWidgets.QLabel("")
         self.info.setWordWrap(True)
