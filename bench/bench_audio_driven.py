@@ -301,8 +301,8 @@ def live(args) -> dict | None:
         finally:
             proc.terminate()
             proc.wait(10)
-    r.pop("drawn", None)
-    r.pop("arrivals", None)
+    for k in ("drawn", "arrivals", "params"):
+        r.pop(k, None)
     r["name"] = "audio_driven_live"
     r["goal"] = {"latency_ms": 200, "fps": 25, "dropped": 0}
     r["goal_met"] = bool(r.get("latency_e2e_ms_p95", 1e9) <= 200 and r.get("dropped", 1) == 0
