@@ -116,13 +116,13 @@ def test_the_live_stream_gives_the_files_face(speech):
     assert live.lookahead == pytest.approx(0.0725)
 
 
-def test_synth_audio_alone_without_an_acoustic_predictor_says_how_to_train_one(tmp_path):
+def test_synth_audio_alone_without_an_acoustic_predictor_says_how_to_train_one(
+        tmp_path, sample_store):
     import subprocess
     import sys
 
-    sample = Path(__file__).resolve().parents[1] / "sample_project"
-    if not (sample / "codebook.npz").exists():
-        pytest.skip("no sample_project with a codebook here")
+    sample = sample_store
+    assert (sample / "codebook.npz").exists() and not (sample / "acoustic.npz").exists()
     out = subprocess.run([sys.executable, "-m", "workbench", "synth", str(sample), "--audio",
                           str(CLIP), "-o", str(tmp_path / "o.mp4")],
                          capture_output=True, text=True, timeout=120)

@@ -201,7 +201,7 @@ def test_resume_skips_stored_media_and_fills_gaps(sample, tmp_path, setup):
     with Project.open(d) as p:
         assert len(p.tracks("s003")) == 1
     forced = run_batch(d, media=["s003"], force=True)
-    assert forced["totals"]["frames"] == 95
+    assert forced["totals"]["frames"] == 95, forced["errors"]
     # a run stopped after the first part: only the rest is tracked
     track_media(d, "s051", start=0, stop=40, thresholds=setup[1])
     rest = run_batch(d, media=["s051"], settings={"chunk_frames": 30})

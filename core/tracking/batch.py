@@ -81,10 +81,12 @@ __all__ = ["track_media", "track_range", "TrackSummary", "load_track", "run_batc
 
 def run_chunk(project_dir: str, model_id: int, settings: dict, thresholds: dict, media: str,
               start: int, stop: int, progress: ProgressFn | None = None,
-              cancel: CancelFn | None = None, starts: tuple | None = None) -> dict:
+              cancel: CancelFn | None = None, starts: tuple | None = None,
+              resume: bool = True) -> dict:
     """One batch task (run in a worker process): track ``[start, stop)`` of ``media`` and
     store it; returns :meth:`TrackSummary.to_dict`. Arguments are plain data (paths, ids,
-    ``starts``: ({frame: points}, fallback) of the media, looked up when None)."""
+    ``starts``: ({frame: points}, fallback) of the media, looked up when None). ``resume``:
+    skip the store chunks already stored (False when the run is forced)."""
     from core.store.project import Project
     with Project.open(project_dir) as project:
         row = project.get_model(int(model_id))
@@ -93,7 +95,7 @@ def run_chunk(project_dir: str, model_id: int, settings: dict, thresholds: dict,
         tracker = Tracker(fm, s, Thresholds.from_dict(thresholds), fitter=fitter,
                           retry_fitter=retry)
         return track_range(project, tracker, row, media, start, stop, progress=progress,
-                           cancel=cancel, starts=starts, resume=True).to_dict()
+                           cancel=cancel, starts=starts, resume=resume).to_dict()
 
 
 def _warm(project_dir: str, model_id: int, settings: dict) -> None:
@@ -191,7 +193,7 @@ class _Workers:
     def address(self) -> str | None:
         return self.cluster.scheduler_address if self.cluster is not None else self.scheduler
 
-    def run(self, tasks, args, starts, rep: Reporter, total: int):
+    def run(self, tasks, args, starts, rep: Reporter, total: int, resume: bool = True):
         done = [0]
 
         def note(t):
@@ -203,7 +205,7 @@ class _Workers:
                 a, b = done[0] / max(total, 1), (done[0] + t[2] - t[1]) / max(total, 1)
                 try:
                     yield t, run_chunk(*args, *t, progress=_part(rep, a, b),
-                                       starts=starts[t[0]]), None
+                                       starts=starts[t[0]], resume=resume), None
                 except Cancelled:
                     raise
                 except Exception as exc:          # one task's failure does not stop the rest
@@ -212,10 +214,10 @@ class _Workers:
             return
         if not self.scheduler:
             yield from self._run_pool(tasks, args, starts, note,
-                                      lambda m: rep.step(done[0] / max(total, 1), m))
+                                      lambda m: rep.step(done[0] / max(total, 1), m), resume)
             return
         from distributed import as_completed
-        futs = {self.pool.submit(_dask_chunk, *args, *t, None, None, starts[t[0]],
+        futs = {self.pool.submit(_dask_chunk, *args, *t, None, None, starts[t[0]], resume,
                                  pure=False): t for t in tasks}
         try:
             for fut in as_completed(list(futs)):
@@ -229,7 +231,7 @@ class _Workers:
             self.pool.cancel(list(futs))
             raise
 
-    def _run_pool(self, tasks, args, starts, note, say):
+    def _run_pool(self, tasks, args, starts, note, say, resume: bool = True):
         """The process pool's :meth:`run`. A worker that dies (killed, out of memory, a
         crash) breaks the whole pool: of the tasks lost with it, those a worker stored before
         the break are taken from the store, the others run again on a new pool, up to
@@ -242,7 +244,8 @@ class _Workers:
             futs, lost = {}, []
             for t in pending:
                 try:
-                    futs[self.pool.submit(run_chunk, *args, *t, starts=starts[t[0]])] = t
+                    futs[self.pool.submit(run_chunk, *args, *t, starts=starts[t[0]],
+                                          resume=resume)] = t
                 except BrokenProcessPool:
                     lost.append(t)
             try:
@@ -416,7 +419,8 @@ def run_batch(project_dir, *, media: list[str] | None = None, model=None,
     args = (directory, row.id, s.to_dict(), thr.to_dict())
     per: dict[str, TrackSummary] = {}
     try:
-        for t, res, err in runner.run(tasks, args, starts, rep.sub(0.05, 1.0), total) \
+        for t, res, err in runner.run(tasks, args, starts, rep.sub(0.05, 1.0), total,
+                                      resume=not force) \
                 if tasks else ():
             if err is not None:
                 errors.append({"media": t[0], "start": t[1], "stop": t[2], "error": err})
