@@ -1,7 +1,7 @@
 """Benchmark issue 24: a face from speech audio with no transcript, and live.
 
 Run from the repository root: ``python -m bench.bench_audio_driven [--part offline|live|all]
-[--project /work/proj/grid] [--codebook FILE] [--audio-dir DIR] [--seconds 60]``. Prints JSON
+[--project DIR] [--codebook FILE] [--audio-dir DIR] [--seconds 60]``. Prints JSON
 lines:
 
 * ``audio_driven_per``: route a's phone error rate on the codebook's held-out sentences
@@ -42,8 +42,8 @@ from pathlib import Path
 import numpy as np
 
 CACHE = Path(tempfile.gettempdir()) / "tfw_bench_cache" / "audio_driven"
-PROJECT = Path(os.environ.get("TFW_GRID_PROJECT", "/work/proj/grid"))
-CODEBOOK = Path(os.environ.get("TFW_GRID_CODEBOOK", "/work/scratch/cb_speech.npz"))
+PROJECT = os.environ.get("TFW_GRID_PROJECT")      # default: bench_speech's cached GRID s1 project
+CODEBOOK = os.environ.get("TFW_GRID_CODEBOOK")    # default: the project's codebook.npz
 AUDIO = Path(os.environ.get("TFW_GRID_AUDIO", str(Path(__file__).resolve().parents[2]
                                                    / "shared" / "grid-s1")))
 
@@ -67,7 +67,10 @@ def acoustic_predictor(cb, args, retrain: bool = False):
     from core.synthesis.learned import Predictor
 
     CACHE.mkdir(parents=True, exist_ok=True)
-    path = CACHE / f"acoustic_{Path(args.codebook).stem}.npz"
+    import hashlib
+
+    key = hashlib.sha256(Path(args.codebook).read_bytes()).hexdigest()[:12]
+    path = CACHE / f"acoustic_{key}.npz"
     if path.exists() and not retrain:
         return Predictor.load(path), path, False
     pred = train_acoustic(cb, lambda s: args.audio_dir / f"{s}.mpg")
@@ -314,8 +317,10 @@ def live(args) -> dict | None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--part", choices=("offline", "live", "all"), default="all")
-    ap.add_argument("--project", type=Path, default=PROJECT)
-    ap.add_argument("--codebook", type=Path, default=CODEBOOK)
+    ap.add_argument("--project", type=Path, default=PROJECT,
+                    help="a tracked GRID s1 project (default: bench_speech's, built if missing)")
+    ap.add_argument("--codebook", type=Path, default=CODEBOOK,
+                    help="default: the project's codebook.npz")
     ap.add_argument("--audio-dir", type=Path, default=AUDIO)
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--limit", type=int, default=0, help="first N held-out sentences only")
@@ -323,7 +328,14 @@ def main(argv=None) -> int:
     ap.add_argument("--record", type=Path, help="live: also record what it showed (mp4)")
     args = ap.parse_args(argv if argv is not None else
                          (sys.argv[1:] if __name__ == "__main__" else []))
-    if not args.codebook.exists() or not args.audio_dir.is_dir():
+    if not args.audio_dir.is_dir():
+        emit({"name": "audio_driven", "skipped": f"no GRID audio {args.audio_dir}"})
+        return 0
+    from bench.bench_speech import grid_project
+
+    args.project = grid_project(args.project)
+    args.codebook = args.codebook or args.project / "codebook.npz"
+    if not args.codebook.exists():
         emit({"name": "audio_driven", "skipped": f"no GRID codebook {args.codebook} or "
               f"audio {args.audio_dir}"})
         return 0
