@@ -67,7 +67,8 @@ def test_the_live_face_moves_with_a_recording_played_into_the_input(project, pul
     report, ready = tmp_path / "live.json", tmp_path / "listening"
     app = subprocess.Popen([sys.executable, "-m", "workbench", "live", str(project),
                             "--seconds", "8", "--json", "--report", str(report),
-                            "--ready-file", str(ready)], env=env, stdout=subprocess.PIPE,
+                            "--ready-file", str(ready), "--record", str(tmp_path / "shown.mp4")],
+                           env=env, stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not ready.exists() and app.poll() is None and time.monotonic() < deadline:
@@ -120,3 +121,16 @@ def test_the_live_face_moves_with_a_recording_played_into_the_input(project, pul
     assert 0 < e["latency_e2e_ms_median"] <= e["latency_e2e_ms_p95"] <= e["latency_e2e_ms_max"]
     assert r["latency_app_ms_median"] >= r["lookahead_ms"]
     assert r["warm_up_s"] > 0 and r["resyncs"] >= 0
+
+    # what was shown was recorded: a frame per face drawn, with the sound heard
+    import av
+
+    with av.open(str(tmp_path / "shown.mp4")) as f:
+        assert f.streams.video and f.streams.audio
+        n_video = sum(1 for _ in f.decode(video=0))
+    with av.open(str(tmp_path / "shown.mp4")) as f:
+        sound = np.concatenate([fr.to_ndarray().reshape(-1) for fr in f.decode(audio=0)])
+        rate = f.streams.audio[0].rate
+    assert r["recorded_frames"] == n_video and abs(n_video - len(idx)) <= 2
+    assert abs(len(sound) / rate - n_video / 25.0) < 0.3
+    assert np.abs(sound).max() > 0
