@@ -19,6 +19,8 @@ from core.shape.placement import detect_faces, load_template
 
 __all__ = ["face_box_starts", "template_for"]
 
+_NO_LIMIT = 1e6     # px: a largest box side no image reaches
+
 
 def template_for(model: FaceModel):
     """The shipped face template of the model's scheme (:func:`load_template`), or None when
@@ -33,7 +35,8 @@ def template_for(model: FaceModel):
 
 
 def face_box_starts(image: np.ndarray, model: FaceModel, *, near: np.ndarray | None = None,
-                    max_faces: int = 1) -> list[np.ndarray]:
+                    max_faces: int = 1, size_hint: np.ndarray | None = None
+                    ) -> list[np.ndarray]:
     """Start shapes from the Haar face boxes of ``image``.
 
     Parameters
@@ -44,6 +47,13 @@ def face_box_starts(image: np.ndarray, model: FaceModel, *, near: np.ndarray | N
         nearest their centre come first (default: the largest box first), and only boxes of
         0.6-1.8x their width are searched (2.4x faster on GRID frames).
     max_faces : at most this many boxes are used.
+    size_hint : optional (n_points, 2) px of the talker's usual face (e.g. the tracker's
+        ``fallback``), used when ``near`` is unknown: boxes smaller than 0.6x its width are not
+        searched first (the small scales are most of the detector's time: 17 against 39 ms on
+        a GRID frame); only when that finds no face is the whole range searched. The largest
+        box is the same: with no upper limit the clusters the detector groups keep every
+        rectangle (on 245 GRID frames of 50 clips, every box equal to the full search's),
+        whereas an upper limit, as ``near`` sets, moves boxes by 1-3 px.
 
     Returns
     -------
@@ -55,8 +65,14 @@ def face_box_starts(image: np.ndarray, model: FaceModel, *, near: np.ndarray | N
         return []
     known = near is not None and np.isfinite(near).all()
     width = float(np.ptp(np.asarray(near, float)[:, 0])) if known else 0.0
+    hint = np.asarray(size_hint, float) if size_hint is not None and not known else None
+    least = float(np.ptp(hint[:, 0])) if hint is not None and np.isfinite(hint).all() else 0.0
     if width > 8:       # the face keeps its size from frame to frame; its position may jump
         boxes = detect_faces(image, sizes=(0.6 * width, 1.8 * width))
+    elif least > 8:     # the talker's usual size: smaller boxes only if none is found
+        boxes = detect_faces(image, sizes=(0.6 * least, _NO_LIMIT))
+        if not len(boxes):
+            boxes = detect_faces(image)
     else:
         boxes = detect_faces(image)
     if not len(boxes):

@@ -288,16 +288,19 @@ class Tracker:
         d[~good] = np.median(d[good], axis=0)
         return pts + d
 
-    def _boxes(self, img: np.ndarray, near: np.ndarray | None) -> list[np.ndarray]:
-        """Start shapes from the frame's Haar face box (nearest ``near``), if re-detecting."""
+    def _boxes(self, img: np.ndarray, near: np.ndarray | None, hint: np.ndarray | None = None
+               ) -> list[np.ndarray]:
+        """Start shapes from the frame's Haar face box (nearest ``near``; without it, boxes
+        of about the size of ``hint``, the fallback shape, are searched first), if
+        re-detecting."""
         if not self.settings.redetect:
             return []
-        return face_box_starts(img, self.model, near=near)
+        return face_box_starts(img, self.model, near=near, size_hint=hint)
 
     def _first(self, img, fallback, fixed) -> tuple[_Fit, np.ndarray, bool]:
         """A media's first frame without annotations: the better of the fits from the face
         box and from ``fallback`` (fit, its start, whether the face box won)."""
-        tried = [(b, True) for b in self._boxes(img, None)] + [(fallback, False)]
+        tried = [(b, True) for b in self._boxes(img, None, fallback)] + [(fallback, False)]
         fits = [(self._assess(fit_no_worse(self.fitter, img, st, fixed), None, False), st, d)
                 for st, d in tried]
         return min(fits, key=lambda c: self._severity(c[0], False))
@@ -409,7 +412,7 @@ class Tracker:
             if found and s.reinit:
                 refit = again or self.fitter
                 starts = [(nearest(i), 0)] + [(b, REDETECTED) for b in self._boxes(
-                    img, last_good)] + [(fallback, 0)]
+                    img, last_good, fallback)] + [(fallback, 0)]
                 tried = [(f, REDETECTED if detected else 0)] + [
                     (self._assess(fit_no_worse(refit, img, st, fixed), prev, prev_ok), bit)
                     for st, bit in starts if st is not None]

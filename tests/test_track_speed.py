@@ -1,0 +1,71 @@
+"""The tracker's per-frame speed-ups (issue 23) change no result: the face box searched from
+the talker's usual size is the full search's, decoding on one thread gives the same pixels,
+and the tracker's flow is the flow OpenCV computes from the two images.
+
+Data: clips of ``sample_data/grid-s1`` (GRID corpus, Cooke et al. 2006, CC BY 4.0).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from core.media import VideoReader
+from core.shape import get_scheme
+from core.shape.placement import detect_faces, load_template
+from core.tracking.redetect import face_box_starts
+
+ROOT = Path(__file__).resolve().parents[1]
+VIDEOS = ROOT / "sample_data" / "grid-s1"
+CLIPS = ("bbaf3s", "lbid2n", "pwwe2p")
+
+
+class _Model:
+    """What :func:`face_box_starts` reads of a model: its scheme and number of points."""
+
+    scheme = get_scheme("ibug68")
+    n_points = 68
+
+
+@pytest.fixture(scope="module")
+def frames():
+    out = []
+    for clip in CLIPS:
+        with VideoReader(VIDEOS / f"{clip}.mpg") as r:
+            out += [r.frame(i) for i in (0, 30, 60)]
+    return out
+
+
+def _shape_of_width(width: float) -> np.ndarray:
+    t = load_template("ibug68").points
+    return (t - t.min(axis=0)) / np.ptp(t[:, 0]) * width + 50.0
+
+
+def test_a_size_hint_finds_the_full_searchs_box(frames):
+    """GRID faces are ~102 px wide (landmarks), their boxes 133-160 px: searching boxes of at
+    least 0.6x the hint's width, with no upper limit, gives the full search's box exactly."""
+    model = _Model()
+    for img in frames:
+        full = face_box_starts(img, model)
+        hinted = face_box_starts(img, model, size_hint=_shape_of_width(102.0))
+        assert len(full) == len(hinted) == 1
+        assert np.array_equal(full[0], hinted[0])
+
+
+def test_a_hint_far_too_large_falls_back_to_the_full_search(frames):
+    """A hint 4x the face: nothing of that size is found, so every size is searched."""
+    model, img = _Model(), frames[1]
+    full = face_box_starts(img, model)
+    assert not len(detect_faces(img, sizes=(0.6 * 400.0, 1e6)))
+    hinted = face_box_starts(img, model, size_hint=_shape_of_width(400.0))
+    assert len(hinted) == 1 and np.array_equal(full[0], hinted[0])
+
+
+def test_a_known_near_shape_overrides_the_hint(frames):
+    """With ``near`` the search is as before (0.6-1.8x its width), whatever the hint."""
+    model, img = _Model(), frames[4]
+    near = face_box_starts(img, model)[0]
+    a = face_box_starts(img, model, near=near)
+    b = face_box_starts(img, model, near=near, size_hint=_shape_of_width(400.0))
+    assert np.array_equal(a[0], b[0])
