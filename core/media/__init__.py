@@ -10,5 +10,5 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "atomic": ["atomic_open", "atomic_write_bytes", "atomic_write_text"],
     "progress": ["Cancelled", "ProgressFn", "CancelFn", "Reporter", "console_progress"],
     "video": ["VideoError", "VideoInfo", "probe", "write_video", "read_audio", "write_wav",
-              "VideoReader"],
+              "VideoReader", "set_decode_threads"],
 })

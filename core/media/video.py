@@ -33,7 +33,7 @@ from core.media.atomic import FILE_MODE, atomic_open
 from core.media.progress import CancelFn, ProgressFn, Reporter
 
 __all__ = ["VideoError", "VideoInfo", "probe", "write_video", "read_audio", "write_wav",
-           "VideoReader"]
+           "VideoReader", "set_decode_threads"]
 
 _COUNTED = frozenset({"mpeg", "mpegts", "mpegvideo", "mpeg1video", "m2v"})
 _MP4_FAMILY = ("mov", "mp4")
@@ -41,6 +41,23 @@ _MP4_FAMILY = ("mov", "mp4")
 _ROTATABLE = frozenset({"mov", "mp4", "matroska"})
 _AAC_RATES = (96000, 88200, 64000, 48000, 44100, 32000, 24000, 22050, 16000, 12000, 11025, 8000,
               7350)
+#: decoder threads of the readers opened from now on (None: FFmpeg's choice, a thread per core)
+_DECODE_THREADS: Optional[int] = None
+
+
+def set_decode_threads(n: Optional[int]) -> None:
+    """Decode the videos :class:`VideoReader` opens from now on with ``n`` threads (None:
+    FFmpeg's choice). Tracking workers, one per core, use 1: a GRID frame (360x288 MPEG-1)
+    decodes in 0.17 against 0.21 ms idle, and slice threads handing each frame around cores
+    that are busy anyway cost more under load. The frames are the same (decoding is exact)."""
+    global _DECODE_THREADS
+    _DECODE_THREADS = None if n is None else max(int(n), 1)
+
+
+def _threads(stream) -> None:
+    """Apply :func:`set_decode_threads` to ``stream`` before its decoder opens."""
+    if _DECODE_THREADS is not None:
+        stream.codec_context.thread_count = _DECODE_THREADS
 
 
 
@@ -394,6 +411,7 @@ class VideoReader:
         self._container = _open(self.path)
         try:
             self._stream = _video_stream(self._container, self.path)
+            _threads(self._stream)
             packets = _count_packets(self._container, self._stream)
             if any(p is None for p, _ in packets):
                 raise VideoError(f"{self.path}: video packets without timestamps")
@@ -444,6 +462,7 @@ class VideoReader:
             self._container.close()
             self._container = _open(self.path)
             self._stream = self._container.streams.video[0]
+            _threads(self._stream)
             self._decoder, self._next, self._counting = self._container.decode(self._stream), 0, 0
             return
         target = self._pts[self._keys[key_pos]] - early

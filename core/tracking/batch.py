@@ -38,8 +38,9 @@ it needs the ``if __name__ == "__main__":`` guard), started before the threshold
 that spawning and building the fitters overlap the learning; ``scheduler`` the same tasks on a
 Dask cluster (``distributed.Client(address)``; its workers must see the project folder at the
 same path), ``scheduler="local"`` on a ``distributed.LocalCluster`` of ``workers`` (default 2)
-single-threaded processes started for the run. Each worker process limits BLAS to one thread
-(:func:`core.fitting.blas.pin_process`). Each task opens its own :class:`core.store.Project`
+single-threaded processes started for the run. Each worker process limits BLAS and OpenCV to
+one thread (:func:`core.fitting.blas.pin_process`) and decodes video on one
+(:func:`core.media.video.set_decode_threads`). Each task opens its own :class:`core.store.Project`
 (SQLite WAL, busy timeouts) and writes its own results; a process keeps its model, fitter and
 retry fitter between tasks, and gets each media's start shapes (annotated frames, fallback)
 from the planning process with the task.
@@ -98,12 +99,20 @@ def run_chunk(project_dir: str, model_id: int, settings: dict, thresholds: dict,
                            cancel=cancel, starts=starts, resume=resume).to_dict()
 
 
-def _warm(project_dir: str, model_id: int, settings: dict) -> None:
-    """Worker start-up: one BLAS thread, the model and both fitters built (while the planning
-    process learns the thresholds)."""
+def _pin_worker() -> None:
+    """A worker process's threads: one for BLAS and OpenCV (:func:`pin_process`), one for
+    decoding video (:func:`core.media.video.set_decode_threads`): one worker per core."""
     from core.fitting.blas import pin_process
-    from core.store.project import Project
+    from core.media.video import set_decode_threads
     pin_process()
+    set_decode_threads(1)
+
+
+def _warm(project_dir: str, model_id: int, settings: dict) -> None:
+    """Worker start-up: one BLAS, OpenCV and decoding thread, the model and both fitters
+    built (while the planning process learns the thresholds)."""
+    from core.store.project import Project
+    _pin_worker()
     with Project.open(project_dir) as project:
         _model_and_fitter(project, project.get_model(int(model_id)),
                           TrackSettings.coerce(settings), retry=True)
@@ -137,8 +146,7 @@ def _heap_arrays() -> None:
 def _dask_chunk(*args) -> dict:
     """:func:`run_chunk` on a Dask worker: BLAS limited to one thread and heap allocation as
     in a process-pool worker first."""
-    from core.fitting.blas import pin_process
-    pin_process()
+    _pin_worker()
     _heap_arrays()
     return run_chunk(*args)
 
@@ -183,9 +191,8 @@ class _Workers:
         """A spawned process pool of ``workers``, each warmed (:func:`_warm`)."""
         import multiprocessing
 
-        from core.fitting.blas import pin_process  # one BLAS thread per worker process
-        _drop_dask_trim()
-        self.pool = ProcessPoolExecutor(self.workers, initializer=pin_process,
+        _drop_dask_trim()                   # one BLAS / OpenCV / decoding thread per worker
+        self.pool = ProcessPoolExecutor(self.workers, initializer=_pin_worker,
                                         mp_context=multiprocessing.get_context("spawn"))
         self.warming = [self.pool.submit(_warm, *self._warm_args) for _ in range(self.workers)]
 
