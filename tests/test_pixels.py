@@ -177,3 +177,9 @@ def test_the_preview_of_a_held_out_sentence_keeps_the_recordings_eyes(talker):
     np.testing.assert_array_equal(utt.frames[i][y0:y1, x0:x1], frame[y0:y1, x0:x1])
     assert (got["whole-face"].frames[i][y0:y1, x0:x1] != frame[y0:y1, x0:x1]).any()
     assert not (utt.frames[i] == frame).all()                    # the mouth is drawn
+    # both curves of Fig. 3 carry the backdrop's own non-speech part (head pose, blinks)
+    res, sp = utt.result, cb.speech
+    n = len(res.params)
+    np.testing.assert_allclose(sp.other_coords(res.unsmoothed), sp.other_coords(own[:n]),
+                               atol=1e-6)
+    np.testing.assert_allclose(sp.other_coords(res.params), sp.other_coords(own[:n]), atol=1e-6)

@@ -192,7 +192,8 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int | None = No
                              sentence=sid if sid in codebook.poses else None)
         bgs, pose = bd.for_frames(len(res))
         feather, backdrop = float(composite.get("feather", 3.0)), bd.sentence
-        res = _dc.replace(res, params=bd.own_motion(codebook, res.params))
+        res = _dc.replace(res, params=bd.own_motion(codebook, res.params),   # both curves
+                          unsmoothed=bd.own_motion(codebook, res.unsmoothed))  # of Fig. 3
     renderer, region, samples = "whole-face", None, None
     if composite:
         from core.synthesis.mouth_render import DEFAULT_RENDERER, region_inputs
