@@ -132,8 +132,9 @@ def composite_checks(directory: Path) -> None:
     """A held-out sentence synthesised into another recording: the landmarks outside the
     mouth and jaw (brows, eyes, nose) against the recording's own track, the eyes' opening
     (blinks), and the face box's red minus blue frame to frame, for the speech-only synthesis
-    with the recording's own non-speech part and for the paper's (every parameter from the
-    units), beside the recording itself."""
+    with the recording's own non-speech part (the whole face drawn, and the default renderer in
+    video: the speech region with recorded mouth samples) and for the paper's (every parameter
+    from the units), beside the recording itself."""
     from core.synthesis.composite import talker_backdrop
     from core.synthesis.evaluation import landmark_track
     from core.synthesis.methods import synthesize
@@ -141,11 +142,16 @@ def composite_checks(directory: Path) -> None:
     from core.synthesis.sources import synthesis_inputs
     from core.synthesis.unit_selection import synthesize_parameters
 
+    from core.synthesis.mouth_region import speech_region
+    from core.synthesis.mouth_samples import mouth_samples
+
     inp = synthesis_inputs(directory)
     cb, model = inp.codebook, inp.model
+    region = speech_region(model, cb)
     tests = [s for s, sp in zip(cb.sentences, cb.splits) if sp == "test"][:5]
     upper, eyes = np.arange(17, 48), (np.array([37, 38, 43, 44]), np.array([41, 40, 47, 46]))
-    out = {"speech only, own motion": [], "paper, all parameters": []}
+    out = {"speech only, own motion": [], "paper, all parameters": [],
+           "speech only, own motion, mouth renderer": []}
     rb = {k: [] for k in list(out) + ["recording"]}
     for sid in tests:
         segs = list(cb.alignments[sid].phones)
@@ -163,14 +169,19 @@ def composite_checks(directory: Path) -> None:
             return f[..., 0].mean((1, 2)) - f[..., 2].mean((1, 2))
 
         rb["recording"].append(redblue(bgs))
-        for key, x in (("speech only, own motion", bd.own_motion(cb, new)),
-                       ("paper, all parameters", old)):
+        mine = bd.own_motion(cb, new)
+        for key, x in (("speech only, own motion", mine), ("paper, all parameters", old),
+                       ("speech only, own motion, mouth renderer", mine)):
             lm = landmark_track(model, x[:, :cb.n_shape], poses)
             eye = lambda L: np.linalg.norm(L[:, eyes[0]] - L[:, eyes[1]], axis=-1).mean(1)
             out[key].append((np.linalg.norm(lm[:, upper] - lm_own[:, upper], axis=-1).mean(),
                              np.corrcoef(eye(lm), eye(lm_own))[0, 1]))
-            frames = list(render_frames(model, x, n_shape=cb.n_shape, pose=poses,
-                                        background=bgs, feather=3.0))
+            mouth = key.endswith("mouth renderer")   # the default in video (issue 22)
+            frames = list(render_frames(
+                model, x, n_shape=cb.n_shape, pose=poses, background=bgs, feather=3.0,
+                renderer="mouth" if mouth else "whole-face", region=region if mouth else None,
+                samples=mouth_samples(directory, cb, model, x, exclude=(sid,)) if mouth
+                else None))
             rb[key].append(redblue(frames))
     for key, v in out.items():
         a = np.array(v)
