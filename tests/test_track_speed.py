@@ -114,3 +114,67 @@ def test_decoding_an_h264_file_on_one_thread_gives_the_same_pixels(tmp_path):
     finally:
         set_decode_threads(None)
     assert t_one == 1 and all(np.array_equal(a, b) for a, b in zip(many, one))
+
+
+# ------------------------------------------------------------------ a lost frame's fits
+@pytest.fixture(scope="module")
+def grid_model():
+    """A model of 12 hand-corrected reference frames of 6 clips (not bbaf3s)."""
+    from core.model import FaceModel
+    from core.shape import read_pts
+    ref = ROOT / "sample_data" / "grid-s1-reference"
+    images, shapes = [], []
+    for f in sorted(ref.glob("*_f*.pts")):
+        clip, frame = f.stem.rsplit("_f", 1)
+        if clip == "bbaf3s" or len(images) >= 12:
+            continue
+        with VideoReader(VIDEOS / f"{clip}.mpg") as r:
+            images.append(r.frame(int(frame)))
+        shapes.append(read_pts(f))
+    return FaceModel.train(images, shapes, scheme=get_scheme("ibug68"))
+
+
+def _count_calls(obj, name, counter):
+    orig = getattr(obj, name)
+
+    def wrapped(*a, **k):
+        counter[name] = counter.get(name, 0) + 1
+        return orig(*a, **k)
+    setattr(obj, name, wrapped)
+
+
+def test_a_lost_frame_fits_each_start_once_and_ends_as_before(grid_model, monkeypatch):
+    """Bounds no fit meets: every frame of a clip is lost with no good frame before it, so it
+    is fitted from the fallback (project-out), retried from it (simultaneous) and
+    re-initialised from the face box and from the fallback again -- that last fit is the
+    retry's, and the first frame's face box is searched once. The results equal those of
+    every fit and search made afresh."""
+    import core.tracking.tracker as T
+    from core.tracking import FAILED, REINIT, Thresholds, Tracker, TrackSettings
+    with VideoReader(VIDEOS / "bbaf3s.mpg") as r:
+        frames = [r.frame(i) for i in range(20, 26)]
+    s = TrackSettings()
+
+    def run(cached: bool):
+        tracker = Tracker(grid_model, s, Thresholds(error=0.01, mahalanobis=1e-6))
+        calls: dict = {}
+        _count_calls(tracker.fitter, "fit", calls)
+        retry = tracker.retry_fitter
+        _count_calls(retry, "_fit", calls)
+        _count_calls(tracker, "_boxes", calls)
+        with monkeypatch.context() as m:
+            if not cached:
+                m.setattr(T._Frame, "fit", lambda self, fitter, st: self.tracker._assess(
+                    T.fit_no_worse(fitter, self.img, np.asarray(st, float), self.fixed),
+                    self.prev, self.check_jump))
+                m.setattr(T._Frame, "boxes", lambda self, near, hint: self.tracker._boxes(
+                    self.img, near, hint))
+            return tracker.track(iter(frames), 0, len(frames)), calls
+
+    new, n_new = run(True)
+    old, n_old = run(False)
+    assert (new.flags & REINIT).all() and (new.flags & FAILED).all()
+    for k, v in new.arrays().items():
+        assert np.array_equal(v, old.arrays()[k], equal_nan=True), k
+    assert n_new["_boxes"] == n_old["_boxes"] - 1 == len(frames)
+    assert n_new["_fit"] < n_old["_fit"], (n_new, n_old)

@@ -202,6 +202,43 @@ class _Fit:
         return self
 
 
+class _Frame:
+    """One frame's fits and face boxes, each made once: a fit asked for again with the same
+    fitter from the same start (the re-initialisation's start from ``fallback`` or the face box
+    is often the retry's, and the first frame's box is searched again when its fit fails) is
+    the one made before (fitting is deterministic): a lost frame with no good frame before it
+    pays 3 fits instead of 4, a failed first frame one face search instead of two. Fits are
+    assessed against the previous frame (``prev``, ``check_jump``), as every fit of a frame
+    is."""
+
+    def __init__(self, tracker: "Tracker", img, fixed, prev, check_jump: bool):
+        self.tracker, self.img, self.fixed = tracker, img, fixed
+        self.prev, self.check_jump = prev, check_jump
+        self._fits: list[tuple[AAMFitter, np.ndarray, _Fit]] = []
+        self._boxes: list[tuple[object, object, list]] = []
+
+    def fit(self, fitter: AAMFitter, start) -> _Fit:
+        """``fitter``'s fit from ``start``, assessed (before any flag of it is changed)."""
+        st = np.asarray(start, float)
+        for fz, sz, done in self._fits:
+            if fz is fitter and np.array_equal(sz, st):
+                return done
+        t = self.tracker
+        done = t._assess(fit_no_worse(fitter, self.img, st, self.fixed), self.prev,
+                         self.check_jump)
+        self._fits.append((fitter, st.copy(), done))
+        return done
+
+    def boxes(self, near, hint) -> list[np.ndarray]:
+        """:meth:`Tracker._boxes` of this frame."""
+        for nz, hz, done in self._boxes:
+            if nz is near and hz is hint:
+                return done
+        done = self.tracker._boxes(self.img, near, hint)
+        self._boxes.append((near, hint, done))
+        return done
+
+
 class Tracker:
     """Track a face through frames with a :class:`~core.model.FaceModel` (module docstring).
 
@@ -297,12 +334,11 @@ class Tracker:
             return []
         return face_box_starts(img, self.model, near=near, size_hint=hint)
 
-    def _first(self, img, fallback, fixed) -> tuple[_Fit, np.ndarray, bool]:
+    def _first(self, frame: "_Frame", fallback) -> tuple[_Fit, np.ndarray, bool]:
         """A media's first frame without annotations: the better of the fits from the face
         box and from ``fallback`` (fit, its start, whether the face box won)."""
-        tried = [(b, True) for b in self._boxes(img, None, fallback)] + [(fallback, False)]
-        fits = [(self._assess(fit_no_worse(self.fitter, img, st, fixed), None, False), st, d)
-                for st, d in tried]
+        tried = [(b, True) for b in frame.boxes(None, fallback)] + [(fallback, False)]
+        fits = [(frame.fit(self.fitter, st), st, d) for st, d in tried]
         return min(fits, key=lambda c: self._severity(c[0], False))
 
     def _annotated(self, img, pts, prev) -> _Fit:
@@ -375,22 +411,22 @@ class Tracker:
             fixed = None
             if i in ann_all:                       # partly placed: keep the placed points
                 fixed = (np.isfinite(ann_all[i]).all(axis=1), ann_all[i])
+            frame = _Frame(self, img, fixed, prev, prev_ok)
             detected = False
             f = None
             if prev is None and last_good is None:
                 begin = initial if initial is not None else nearest(i)
                 if begin is None:                  # no annotated frame: face box or fallback
-                    f, begin, detected = self._first(img, fallback, fixed)
+                    f, begin, detected = self._first(frame, fallback)
                 begin = np.asarray(begin, float)
             elif prev_ok and s.optical_flow and self.velocity_first:
                 # the previous shape moved by its last step: fitted first; the flow's start
                 # only when that fit fails a check
                 begin = prev if before_prev is None else prev + self.velocity_gain * (prev - before_prev)
-                f = self._assess(fit_no_worse(self.fitter, img, begin, fixed), prev, prev_ok)
+                f = frame.fit(self.fitter, begin)
                 if f.bits:
                     begin = self._flow(prev_grey, grey, prev)
-                    g = self._assess(fit_no_worse(self.fitter, img, begin, fixed), prev,
-                                     prev_ok)
+                    g = frame.fit(self.fitter, begin)
                     if not self._worse(g, f, prev_ok):
                         f = g
             elif prev_ok:
@@ -398,12 +434,11 @@ class Tracker:
             else:
                 begin = last_good if last_good is not None else fallback
             if not detected and f is None:
-                f = self._assess(fit_no_worse(self.fitter, img, begin, fixed), prev,
-                                  prev_ok)
+                f = frame.fit(self.fitter, begin)
             found = f.bits
             again = self.retry_fitter if found else None
             if again is not None:
-                c = self._assess(fit_no_worse(again, img, begin, fixed), prev, prev_ok)
+                c = frame.fit(again, begin)
                 if not c.bits:                  # the retry passes: kept, not for review
                     c.bits, found = RETRIED, 0
                     f = c
@@ -411,11 +446,10 @@ class Tracker:
                     f = c
             if found and s.reinit:
                 refit = again or self.fitter
-                starts = [(nearest(i), 0)] + [(b, REDETECTED) for b in self._boxes(
-                    img, last_good, fallback)] + [(fallback, 0)]
+                starts = [(nearest(i), 0)] + [(b, REDETECTED) for b in frame.boxes(
+                    last_good, fallback)] + [(fallback, 0)]
                 tried = [(f, REDETECTED if detected else 0)] + [
-                    (self._assess(fit_no_worse(refit, img, st, fixed), prev, prev_ok), bit)
-                    for st, bit in starts if st is not None]
+                    (frame.fit(refit, st), bit) for st, bit in starts if st is not None]
                 f, bit = min(tried, key=lambda c: self._severity(c[0], prev_ok))
                 f.bits = found | REINIT | bit | (f.bits | FAILED if f.bits else 0)
             elif found:
