@@ -29,10 +29,13 @@ landmarks' box, both from the real frame's track):
   equal to the recording's byte for byte;
 * ``ms_per_frame``: rendering and compositing one frame, wall clock (median over sentences;
   the recorded frames already decoded, the samples chosen and read; OpenCV on one thread);
+  ``samples_ms_per_frame`` (``mouth`` only): choosing the recorded mouth samples (a Viterbi
+  over the training frames) and reading their frames, per output frame;
   ``cpu_ms_per_frame`` the same in CPU time (less sensitive to other processes' load).
 
-Default data: GRID s1 (``/work/proj/grid``, read only; GRID corpus, Cooke et al. 2006, CC BY
-4.0) with the speech-space codebook ``--codebook``; ``--sample``: the synthetic sample talker
+Default data: GRID s1 (``--project``, read only, default :func:`bench.bench_speech.grid_project`,
+built as the README's "A real talker end to end" does; GRID corpus, Cooke et al. 2006, CC BY
+4.0) with its codebook (or ``--codebook``); ``--sample``: the synthetic sample talker
 (its 10 held-out sentences, bench.bench_synth's project).
 """
 from __future__ import annotations
@@ -156,7 +159,7 @@ def run(directory, cb, model, sentences, *, condition, figures=None, tag="grid")
     acc = {r: [] for r in RENDERERS}
     ms = {r: [] for r in RENDERERS}
     cpu = {r: [] for r in RENDERERS}
-    picture = None
+    picture, pick = None, []
     for sid in sentences:
         path = sentence_video(directory, sid)
         with VideoReader(path) as rd:
@@ -179,7 +182,9 @@ def run(directory, cb, model, sentences, *, condition, figures=None, tag="grid")
             continue
         L = landmark_track(model, own[:, :cb.n_shape], P)             # the real frames'
         Ls = landmark_track(model, x[:, :cb.n_shape], P)              # the rendered ones
+        t0 = time.perf_counter()
         smp = mouth_samples(directory, cb, model, x, exclude=(sid,))
+        pick.append((time.perf_counter() - t0) / n * 1e3)
         outs = {}
         for r in RENDERERS:
             t0, c0 = time.perf_counter(), time.process_time()
@@ -200,6 +205,8 @@ def run(directory, cb, model, sentences, *, condition, figures=None, tag="grid")
         line["ms_per_frame"] = round(float(np.median(ms[r])), 2)
         line["cpu_ms_per_frame"] = round(float(np.median(cpu[r])), 2)
         line["region_share_of_face"] = round(region.fraction, 3)
+        if r == "mouth":
+            line["samples_ms_per_frame"] = round(float(np.median(pick)), 2)
         print(json.dumps(line), flush=True)
     if figures is not None and picture is not None:
         save_picture(Path(figures) / f"{tag}_{condition}.png", picture)
@@ -237,8 +244,9 @@ def save_picture(path, picture):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--project", default="/work/proj/grid")
-    ap.add_argument("--codebook", default="/work/scratch/cb_speech.npz")
+    ap.add_argument("--project", default=None,
+                    help="a tracked GRID s1 project (default: bench_speech's, built if missing)")
+    ap.add_argument("--codebook", default=None, help="default: the project's codebook.npz")
     ap.add_argument("--sentences", type=int, default=39)
     ap.add_argument("--sample", action="store_true", help="the synthetic sample talker")
     ap.add_argument("--figures", default=None)
@@ -254,7 +262,9 @@ def main(argv=None):
         cb, model, tag = Codebook.load(d / "codebook.npz"), FaceModel.load(d / "model.npz"), \
             "sample"
     else:
-        d = Path(a.project)
+        from bench.bench_speech import grid_project
+
+        d = grid_project(Path(a.project) if a.project else None)
         model = synthesis_inputs(d).model
         cb = Codebook.load(a.codebook) if a.codebook else synthesis_inputs(d).codebook
         tag = "grid-s1"

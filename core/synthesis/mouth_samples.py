@@ -158,19 +158,22 @@ def load_samples(directory, codebook, model, choice: SampleChoice, *,
     whose video cannot be read leaves its frames without a sample (model pixels there)."""
     from core.media.video import VideoError, VideoReader
     from core.synthesis.evaluation import landmark_track
-    from core.synthesis.sources import sentence_video
+    from core.synthesis.sources import sentence_videos
 
     n, k = len(choice.frame), codebook.n_shape
     images: list = [None] * n
     points = np.full((n, model.n_points, 2), np.nan)
     notes = []
     cache = frames_cache if frames_cache is not None else {}
-    for s in dict.fromkeys(choice.sentence.tolist()):
+    order = list(dict.fromkeys(choice.sentence.tolist()))
+    videos = sentence_videos(directory, [s for s in order if any(
+        (s, int(f)) not in cache for f in choice.frame[choice.sentence == s])])
+    for s in order:
         at = np.flatnonzero(choice.sentence == s)
         want = sorted(set(choice.frame[at].tolist()))
         got = {f: cache[(s, f)] for f in want if (s, f) in cache}
         if len(got) < len(want):
-            path = sentence_video(directory, s)
+            path = videos.get(s)
             if path is None:
                 notes.append(f"no video for {s}: model pixels on {len(at)} frames")
                 continue

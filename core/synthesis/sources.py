@@ -138,25 +138,38 @@ def sentence_video(directory, sid: str) -> Path | None:
     """The recording of sentence ``sid`` (its video, with the sentence's sound): the sample
     manifest's ``video`` entry, else the project store's media of that name; None if neither
     exists."""
-    directory = Path(directory)
+    return sentence_videos(directory, [sid])[sid]
+
+
+def sentence_videos(directory, sids) -> dict[str, Path | None]:
+    """:func:`sentence_video` of each of ``sids``, the manifest read and the store opened once
+    (opening and closing the store costs ~10 ms: a WAL checkpoint)."""
+    directory, sids = Path(directory), list(dict.fromkeys(sids))
+    out: dict[str, Path | None] = dict.fromkeys(sids)
     manifest = directory / "project.json"
     if manifest.exists():
         man = json.loads(manifest.read_text(encoding="utf-8"))
         for src in man.get("sources", []):
             for e in src.get("sentences", []):
-                if e.get("id") == sid and e.get("video") and (directory / e["video"]).is_file():
-                    return directory / e["video"]
+                sid = e.get("id")
+                if sid in out and out[sid] is None and e.get("video") and \
+                        (directory / e["video"]).is_file():
+                    out[sid] = directory / e["video"]
+    rest = [s for s in sids if out[s] is None]
+    if not rest:
+        return out
     from core.store.project import Project
     from core.store.records import StoreError
 
     if Project.is_project(directory):
         with Project.open(directory) as p:
-            try:
-                path = Path(p.media_path(sid))
-            except (StoreError, KeyError, ValueError):
-                return None
-            return path if path.is_file() else None
-    return None
+            for sid in rest:
+                try:
+                    path = Path(p.media_path(sid))
+                except (StoreError, KeyError, ValueError):
+                    continue
+                out[sid] = path if path.is_file() else None
+    return out
 
 
 def sentence_text(codebook, sid: str, manifest: dict | None = None) -> str:
