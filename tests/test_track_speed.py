@@ -14,7 +14,7 @@ import pytest
 from core.media import VideoReader
 from core.shape import get_scheme
 from core.shape.placement import detect_faces, load_template
-from core.tracking.redetect import face_box_starts
+from core.tracking.redetect import SMALLEST, face_box_starts
 
 ROOT = Path(__file__).resolve().parents[1]
 VIDEOS = ROOT / "sample_data" / "grid-s1"
@@ -44,7 +44,7 @@ def _shape_of_width(width: float) -> np.ndarray:
 
 def test_a_size_hint_finds_the_full_searchs_box(frames):
     """GRID faces are ~102 px wide (landmarks), their boxes 133-160 px: searching boxes of at
-    least 0.6x the hint's width, with no upper limit, gives the full search's box exactly."""
+    least 0.75x the hint's width, with no upper limit, gives the full search's box exactly."""
     model = _Model()
     for img in frames:
         full = face_box_starts(img, model)
@@ -57,13 +57,13 @@ def test_a_hint_far_too_large_falls_back_to_the_full_search(frames):
     """A hint 4x the face: nothing of that size is found, so every size is searched."""
     model, img = _Model(), frames[1]
     full = face_box_starts(img, model)
-    assert not len(detect_faces(img, sizes=(0.6 * 400.0, 1e6)))
+    assert not len(detect_faces(img, sizes=(SMALLEST * 400.0, 1e6)))
     hinted = face_box_starts(img, model, size_hint=_shape_of_width(400.0))
     assert len(hinted) == 1 and np.array_equal(full[0], hinted[0])
 
 
 def test_a_known_near_shape_overrides_the_hint(frames):
-    """With ``near`` the search is as before (0.6-1.8x its width), whatever the hint."""
+    """With ``near`` the search is as before (0.75-1.8x its width), whatever the hint."""
     model, img = _Model(), frames[4]
     near = face_box_starts(img, model)[0]
     a = face_box_starts(img, model, near=near)

@@ -20,6 +20,12 @@ from core.shape.placement import detect_faces, load_template
 __all__ = ["face_box_starts", "template_for"]
 
 _NO_LIMIT = 1e6     # px: a largest box side no image reaches
+#: the smallest box searched, x the landmarks' width (of ``near`` or ``size_hint``). GRID boxes
+#: are 1.25-1.57x it; the rectangles the detector groups into a box lie within ~20% of it, so
+#: none is smaller: 0.75 gives the boxes 0.6 did (every box equal on 540 frames of the first 60
+#: GRID clips, searched from the last frame's landmarks and from the talker's usual size, and
+#: on 332 frames of 83 other clips from the usual size) in 12 against 17 ms.
+SMALLEST = 0.75
 
 
 def template_for(model: FaceModel):
@@ -45,15 +51,16 @@ def face_box_starts(image: np.ndarray, model: FaceModel, *, near: np.ndarray | N
     model : the face model (its scheme picks the template).
     near : optional (n_points, 2) px, e.g. the last good landmarks: boxes whose centre is
         nearest their centre come first (default: the largest box first), and only boxes of
-        0.6-1.8x their width are searched (2.4x faster on GRID frames).
+        :data:`SMALLEST` (0.75) to 1.8x their width are searched (3.3x faster on GRID frames
+        than every size).
     max_faces : at most this many boxes are used.
     size_hint : optional (n_points, 2) px of the talker's usual face (e.g. the tracker's
-        ``fallback``), used when ``near`` is unknown: boxes smaller than 0.6x its width are not
-        searched first (the small scales are most of the detector's time: 17 against 39 ms on
-        a GRID frame); only when that finds no face is the whole range searched. The largest
-        box is the same: with no upper limit the clusters the detector groups keep every
-        rectangle (on 245 GRID frames of 50 clips, every box equal to the full search's),
-        whereas an upper limit, as ``near`` sets, moves boxes by 1-3 px.
+        ``fallback``), used when ``near`` is unknown: boxes smaller than :data:`SMALLEST` x
+        its width are not searched first (the small scales are most of the detector's time:
+        12 against 39 ms on a GRID frame); only when that finds no face is the whole range
+        searched. The largest box is the same: with no upper limit the clusters the detector
+        groups keep every rectangle (on 245 GRID frames of 50 clips, every box equal to the
+        full search's), whereas an upper limit, as ``near`` sets, moves boxes by 1-3 px.
 
     Returns
     -------
@@ -68,9 +75,9 @@ def face_box_starts(image: np.ndarray, model: FaceModel, *, near: np.ndarray | N
     hint = np.asarray(size_hint, float) if size_hint is not None and not known else None
     least = float(np.ptp(hint[:, 0])) if hint is not None and np.isfinite(hint).all() else 0.0
     if width > 8:       # the face keeps its size from frame to frame; its position may jump
-        boxes = detect_faces(image, sizes=(0.6 * width, 1.8 * width))
+        boxes = detect_faces(image, sizes=(SMALLEST * width, 1.8 * width))
     elif least > 8:     # the talker's usual size: smaller boxes only if none is found
-        boxes = detect_faces(image, sizes=(0.6 * least, _NO_LIMIT))
+        boxes = detect_faces(image, sizes=(SMALLEST * least, _NO_LIMIT))
         if not len(boxes):
             boxes = detect_faces(image)
     else:
