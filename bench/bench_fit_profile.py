@@ -34,7 +34,11 @@ for the tracked frame clips of ``/work/shared/grid-s1`` (GRID corpus, Cooke et a
   ``checks`` (residual, Mahalanobis, jump), ``q``, ``store_writes`` (one 75-frame chunk's
   ``set_many_landmarks`` + ``add_track``, per frame) and ``inter_process`` (pickling the task
   and its summary, per frame: frames are decoded in the worker, never sent), today's fit
-  beside the new one.
+  beside the new one; decoding on one thread, as tracking workers do. Beside them, not in the
+  frame's total (a clean frame searches no face box), one Haar face-box search of a lost frame:
+  ``face_box_every_size`` (how today's tracker searched without a last good shape),
+  ``face_box_usual_size`` (now: from the talker's usual face width) and
+  ``face_box_near_last`` (from the last landmarks).
 """
 from __future__ import annotations
 
@@ -291,6 +295,8 @@ def tracked_frame(mach, model) -> None:
     old_fitter = baseline_fitter(model, algorithm=s.algorithm, n_levels=s.n_levels,
                                  max_iters=s.max_iters, eps=s.eps, n_shape=s.n_shape(model))
     old_fnw = baseline_tracker_module().fit_no_worse
+    from core.media.video import set_decode_threads
+    set_decode_threads(1)                 # as tracking workers decode (core.tracking.batch)
     t_dec = []
     with VideoReader(clip) as r:
         n = len(r)
@@ -326,6 +332,16 @@ def tracked_frame(mach, model) -> None:
         del fo
     parts.update(flow=float(np.median(t_flow)), fit=float(np.median(t_fit)),
                  checks=float(np.median(t_chk)), q=float(np.median(t_q)))
+    # a lost frame's face box (not part of a clean frame): every size, as today's tracker
+    # searched without a last good shape, against the talker's usual size and the last shape
+    from core.shape.placement import detect_faces
+    from core.tracking.redetect import face_box_starts
+    fb = res.landmarks[0]
+    boxes = {"face_box_every_size": _med(lambda: detect_faces(frames[30]), 15, 2),
+             "face_box_usual_size": _med(lambda: face_box_starts(frames[30], model,
+                                                                 size_hint=fb), 15, 2),
+             "face_box_near_last": _med(lambda: face_box_starts(frames[30], model,
+                                                                near=res.landmarks[29]), 15, 2)}
     # store writes: a fresh project with this clip, one chunk's landmarks and track row
     tmp = tempfile.mkdtemp(prefix="bench-profile-store-")
     try:
@@ -355,6 +371,7 @@ def tracked_frame(mach, model) -> None:
     fig = {"name": "profile_tracked_frame", "unit": "ms", "clip": clip.stem, "frames": n,
            **{f"{k}_ms": round(1e3 * v, 3) for k, v in parts.items()},
            "fit_today_ms": round(1e3 * fit_old, 3),
+           **{f"{k}_ms": round(1e3 * v, 3) for k, v in boxes.items()},
            "frame_ms": round(1e3 * total, 3), "frame_ms_today": round(1e3 * total_old, 3),
            "ratio": round(total_old / total, 2),
            "ipc_bytes_per_task": len(pickle.dumps(task)) + len(pickle.dumps(summary)),

@@ -50,7 +50,9 @@ Per frame (:meth:`Tracker.track`)
   frames there). A retry that passes every check is kept, flagged RETRIED only (not for review).
 * **Then re-initialisation**: the frame is refitted (with the retry algorithm, if any) from the
   nearest annotated frame's landmarks, from the template in the frame's Haar face box (the
-  box nearest the last accepted landmarks; ``TrackSettings.redetect``) and from
+  box nearest the last accepted landmarks, without them first among boxes of the talker's
+  usual size, ``fallback``'s: :func:`core.tracking.redetect.face_box_starts`;
+  ``TrackSettings.redetect``) and from
   ``fallback``; of these fits and the failed one, the one with the smallest largest value /
   threshold ratio is kept (REINIT, and REDETECTED if it started from the face box), flagged
   FAILED as well if it still fails a check; the next frame then starts from the last accepted
