@@ -21,7 +21,10 @@ with that ``core`` first on ``sys.path``; its worker processes inherit it) again
 checkout's, both with 2 workers, in the same run: ``track_grid_compare_subset`` on the first
 ``--subset`` (default 60) clips, baseline and new interleaved twice; with ``--all`` also
 ``track_grid_compare_all`` on all 390 clips (once each: minutes). Each has both runs' fps,
-flagged frames and ``ratio``, the median over the interleaved pairs of new / baseline fps.
+flagged frames and ``ratio``, the median over the interleaved pairs of new / baseline fps;
+``worker_cpu_seconds`` (the CPU time of the run's worker processes: start-up, fitter building
+and tracking) and ``cpu_ratio``, the median of baseline / new CPU seconds over the pairs, which
+the load of other programs on the shared cores moves far less than wall-clock fps.
 
 Each figure: ``median`` = wall seconds of the tracking phase, ``fps`` (frames / those
 seconds), ``wall_seconds`` of the whole run (planning, threshold learning, start-up included),
@@ -116,8 +119,13 @@ def _one(argv: list[str]) -> None:
         names = [m.name for m in p.media()]
     if "--subset" in argv:
         names = names[: int(argv[argv.index("--subset") + 1])]
+    import resource
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     s = _run(root, tag, media=names, workers=workers)
-    _report(f"track_grid_{tag}", s, None, clips=len(names), core=fitter_module.__file__)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)       # the pool's workers, joined
+    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    _report(f"track_grid_{tag}", s, None, clips=len(names), core=fitter_module.__file__,
+            worker_cpu_seconds=round(cpu, 2))
 
 
 def _compare(argv: list[str]) -> None:
@@ -136,6 +144,8 @@ def _compare(argv: list[str]) -> None:
                 runs[kind].append(out[-1])
         med = {k: float(np.median([r["fps"] for r in v])) for k, v in runs.items()}
         pair_ratios = [n["fps"] / b["fps"] for b, n in zip(runs["baseline"], runs["new"])]
+        cpu = {k: [r.get("worker_cpu_seconds") for r in v] for k, v in runs.items()}
+        cpu_ratios = [b / n for b, n in zip(cpu["baseline"], cpu["new"]) if b and n]
         flagged = {k: [r["flagged_frames"] for r in v] for k, v in runs.items()}
         print(json.dumps({
             "name": f"track_grid_compare_{label}", "unit": "frames/s", "workers": 2,
@@ -146,6 +156,8 @@ def _compare(argv: list[str]) -> None:
             "median_fps_new": med["new"],
             "ratio": round(float(np.median(pair_ratios)), 3),
             "pair_ratios": [round(r, 3) for r in pair_ratios],
+            "worker_cpu_seconds_baseline": cpu["baseline"], "worker_cpu_seconds_new": cpu["new"],
+            "cpu_ratio": round(float(np.median(cpu_ratios)), 3) if cpu_ratios else None,
             "flagged_baseline": flagged["baseline"], "flagged_new": flagged["new"],
             "flagged_no_more": max(flagged["new"]) <= min(flagged["baseline"]),
             "goal": "ratio >= 2.5, flagged frames no more than the baseline's",
