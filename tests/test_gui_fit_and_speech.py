@@ -117,13 +117,21 @@ def test_model_view_shows_each_modes_share_of_speech(qtbot, open_window, speech_
     cb = Codebook.load(d / "codebook.npz")
     share = cb.speech.mode_share()
     k = cb.n_shape
-    want_shape = [f"speech {100 * x:.0f}%" for x in share[:k]]
-    want_app = [f"speech {100 * x:.0f}%" for x in share[k:]]
+    # the modes the tracked frames hardly vary along (the tracker fits fewer): no share
+    unused = cb.speech.mode_variance() < 0.01
+    assert unused.any() and not unused[:3].any()
+    want = ["speech -" if u else f"speech {100 * x:.0f}%" for x, u in zip(share, unused)]
+    want_shape, want_app = want[:k], want[k:]
     assert view.shape_column.speech_texts() == want_shape
     assert view.app_column.speech_texts() == want_app
     tip = view.shape_column.speech[0].toolTip()
     assert "phone context predicts" in tip and "head turn, nod, blinks and lighting" in tip
     assert f"{cb.speech.n_speech} of {len(cb.scale)} directions" in view.speech_note.text()
+    assert f"{int(unused.sum())} modes hardly vary in the tracked frames" in \
+        view.speech_note.text()
+    j = int(np.flatnonzero(unused)[0])
+    column, i = (view.shape_column, j) if j < k else (view.app_column, j - k)
+    assert "hardly vary along this mode" in column.speech[i].toolTip()
     label = view.shape_column.speech[0]
     assert label.width() >= label.fontMetrics().horizontalAdvance(label.text())
     view.grab().save(str(d.parent / "model_speech.png"))

@@ -199,6 +199,12 @@ class SpeechSpace:
         A2 = self.A ** 2
         return A2[:, :self.n_speech].sum(1) / np.maximum(A2.sum(1), 1e-300)
 
+    def mode_variance(self) -> np.ndarray:
+        """(K,) each model parameter's variance over the training frames, in units of the
+        model's own variance (``scale**2``): near 0 for a mode the tracks hardly use (e.g. the
+        modes beyond those the tracker fits), whose share of speech then means nothing."""
+        return (self.A ** 2).sum(1)
+
     # ------------------------------------------------------------------ files
     def to_arrays(self, prefix: str = "speech_") -> dict:
         return {prefix + k: np.asarray(v) for k, v in (

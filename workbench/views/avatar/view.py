@@ -201,6 +201,8 @@ class AvatarView(QtWidgets.QWidget):
 
     def _loaded(self, result) -> None:
         self._loading = False
+        if self._shut:                     # the window closed (and its project) meanwhile
+            return
         if self._reload_pending:           # changed again while loading: once more
             QtCore.QTimer.singleShot(0, self._load_inputs)
         model, sentences, why = result
@@ -409,7 +411,10 @@ class AvatarView(QtWidgets.QWidget):
             self.avatar.release()
             self.avatar = None
 
+    _shut = False
+
     def shutdown(self) -> None:
+        self._shut = True
         self.playback.stop()
         self.jobs.shutdown()
         self._release()

@@ -58,12 +58,16 @@ class ModeColumn(QtWidgets.QScrollArea):
         grid.setRowStretch(len(self.sliders), 1)
         self.setWidget(body)
 
-    def set_speech(self, shares, tooltip: str = "") -> None:
-        """Each mode's share of speech ("speech 79%") beside its slider, or none (None)."""
+    def set_speech(self, shares, tooltip: str = "", unused_tooltip: str = "") -> None:
+        """Each mode's share of speech ("speech 79%") beside its slider, or none (None);
+        "speech -" (``unused_tooltip``) where the share is NaN."""
         for i, label in enumerate(self.speech):
             if shares is None or i >= len(shares):
                 label.setText("")
                 label.setToolTip("")
+            elif not np.isfinite(shares[i]):                # the tracks hardly use it
+                label.setText("speech -")
+                label.setToolTip(unused_tooltip)
             else:
                 label.setText(f"speech {100 * float(shares[i]):.0f}%")
                 label.setToolTip(tooltip)

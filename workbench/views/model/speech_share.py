@@ -12,18 +12,25 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["speech_shares", "SHARE_TOOLTIP"]
+__all__ = ["speech_shares", "SHARE_TOOLTIP", "UNUSED_TOOLTIP", "UNUSED_VARIANCE"]
 
 SHARE_TOOLTIP = ("Share of this mode's variance in the directions the phone context predicts "
                  "(the speech part, from the codebook built on this model); head turn, nod, "
                  "blinks and lighting are the rest")
+#: a mode whose variance over the codebook's frames is below this share of the model's own
+#: (sd below 0.1 of the model's) hardly moves in the tracks: its share of speech is not shown
+UNUSED_VARIANCE = 0.01
+UNUSED_TOOLTIP = ("The codebook's tracked frames hardly vary along this mode (sd under 0.1 of "
+                  "the model's: the tracker fits fewer modes than the model has), so its share "
+                  "of speech is unknown")
 
 
 def speech_shares(directory, model, row) -> tuple[np.ndarray | None, np.ndarray | None, str]:
     """``(shape shares, appearance shares, note)`` for ``model`` (stored as ``row``, a
     ``ModelRow`` or None) from ``directory/codebook.npz``; the shares are None (and ``note``
     says why) when there is no codebook, it has no speech split, or it was built on another
-    model."""
+    model; a share is NaN for a mode the tracked frames hardly vary along
+    (:data:`UNUSED_VARIANCE`)."""
     from workbench.views.synthesis.loading import NotReady, read_codebook
 
     if directory is None or model is None:
@@ -48,6 +55,11 @@ def speech_shares(directory, model, row) -> tuple[np.ndarray | None, np.ndarray 
         return None, None, ("the codebook was built without a speech split: build it again "
                             "to see each mode's share of speech")
     share = np.asarray(cb.speech.mode_share(), float)
+    unused = cb.speech.mode_variance() < UNUSED_VARIANCE
+    share[unused] = np.nan                        # shown as "speech -" (set_speech)
     note = (f"speech %: each mode's share in the {cb.speech.n_speech} of {K} directions the "
             "phone context predicts (codebook.npz)")
+    if unused.any():
+        note += (f"; {int(unused.sum())} modes hardly vary in the tracked frames (-: the "
+                 "tracker fits fewer modes)")
     return share[:k], share[k:], note

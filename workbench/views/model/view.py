@@ -235,7 +235,8 @@ class ModelView(QtWidgets.QWidget):
     def refresh_speech(self) -> None:
         """Each mode's share of speech beside its slider, from the project's codebook when it
         was built on this model (:func:`.speech_share.speech_shares`), else a note why not."""
-        from workbench.views.model.speech_share import SHARE_TOOLTIP, speech_shares
+        from workbench.views.model.speech_share import (SHARE_TOOLTIP, UNUSED_TOOLTIP,
+                                                      speech_shares)
 
         p = getattr(self.session, "project", None)
         try:
@@ -244,8 +245,8 @@ class ModelView(QtWidgets.QWidget):
         except Exception as exc:            # an unreadable codebook is a note, never a crash
             shape, app, note = None, None, f"no share of speech: {exc}"
         self.speech_share = (shape, app)
-        self.shape_column.set_speech(shape, SHARE_TOOLTIP)
-        self.app_column.set_speech(app, SHARE_TOOLTIP)
+        self.shape_column.set_speech(shape, SHARE_TOOLTIP, UNUSED_TOOLTIP)
+        self.app_column.set_speech(app, SHARE_TOOLTIP, UNUSED_TOOLTIP)
         self.speech_note.setText(note)
         self.speech_note.setToolTip(SHARE_TOOLTIP if shape is not None else "")
 
