@@ -60,6 +60,27 @@ def point_colours(scheme) -> np.ndarray:
     return colours
 
 
+_PENS: dict = {}
+_BRUSHES: dict = {}
+
+
+def _pen(colour: tuple, width: float):
+    """One QPen per (colour, width), reused: pyqtgraph's symbol atlas keys a marker by its pen
+    and brush objects, so a fresh pen per point and redraw re-rendered every marker (68 per
+    redraw, ~13 ms) and filled the atlas until it was rebuilt."""
+    key = (colour, width)
+    if key not in _PENS:
+        _PENS[key] = pg.mkPen(colour, width=width)
+    return _PENS[key]
+
+
+def _brush(colour: tuple):
+    """One QBrush per colour, reused (see :func:`_pen`)."""
+    if colour not in _BRUSHES:
+        _BRUSHES[colour] = pg.mkBrush(*colour)
+    return _BRUSHES[colour]
+
+
 class _Marks(pg.ScatterPlotItem):
     """Markers that draw only: clicks and drags go to the overlay beneath them."""
 
@@ -172,8 +193,8 @@ class LandmarkOverlay(pg.GraphicsObject):
         for i in idx:
             f, colour = self._flags[i], self._colour(i)
             outline = (255, 255, 255) if f & FIXED and not grey else (0, 0, 0)
-            brushes.append(pg.mkBrush(0, 0, 0, 0) if f & OCCLUDED else pg.mkBrush(*colour))
-            pens.append(pg.mkPen(colour if f & OCCLUDED else outline, width=MARKER_PEN_PX))
+            brushes.append(_brush((0, 0, 0, 0) if f & OCCLUDED else tuple(colour)))
+            pens.append(_pen(tuple(colour) if f & OCCLUDED else outline, MARKER_PEN_PX))
             symbols.append("x" if f & OCCLUDED else "o")
         self.scatter.setData(x=pts[idx, 0], y=pts[idx, 1], brush=brushes, pen=pens,
                              symbol=symbols, data=idx)
@@ -186,10 +207,10 @@ class LandmarkOverlay(pg.GraphicsObject):
         pts, ok = self._points, np.isfinite(self._points).all(axis=1)
         ring = np.flatnonzero(self._selected[: len(pts)] & ok) if len(self._selected) else []
         ring = [int(i) for i in ring]
-        pens = [pg.mkPen(SELECTED, width=2)] * len(ring)
+        pens = [_pen(tuple(SELECTED), 2)] * len(ring)
         if self._hover >= 0:
             ring.append(self._hover)
-            pens.append(pg.mkPen(HOVERED, width=2))
+            pens.append(_pen(tuple(HOVERED), 2))
         ring = np.asarray(ring, int)
         if len(ring):
             self.rings.setData(x=pts[ring, 0], y=pts[ring, 1], pen=pens)
