@@ -35,3 +35,30 @@ def test_redraws_reuse_the_rendered_markers(qtbot):
     overlay.set_data(pts, flags, colours=colours)
     overlay.set_data(pts + 1, flags, colours=colours)
     assert len(atlas) == first + 1
+
+
+def test_an_edit_in_one_view_shows_in_the_other_when_it_is_shown(qtbot, open_window,
+                                                                  sample_store, tmp_path):
+    """Annotate and Track share the landmarks: the hidden one skips the redraw of an edit
+    and catches up (points and seek-bar marks) when shown."""
+    import shutil
+
+    from workbench.commands import LandmarkState
+
+    d = tmp_path / "proj"
+    shutil.copytree(sample_store, d, ignore=shutil.ignore_patterns("project.sqlite-*"))
+    win = open_window(d, size=(1200, 800))
+    win.show_view("Track")
+    track, annotate = win.views["Track"], win.views["Annotate"]
+    s = win.session
+    s.set_frame(3)
+    qtbot.waitUntil(lambda: track.image is not None, timeout=10000)
+    pts = np.random.default_rng(1).uniform(20, 120, (track.scheme.n_points, 2))
+    track.commit(LandmarkState(pts, np.zeros(len(pts), np.uint8), "corrected",
+                               track.scheme.name), "edit")
+    assert annotate._stale
+    win.show_view("Annotate")
+    qtbot.waitUntil(lambda: annotate.state is not None, timeout=5000)
+    np.testing.assert_allclose(annotate.state.points, pts)
+    np.testing.assert_allclose(annotate.overlay._points, pts)
+    assert 3 in annotate.seekbar.marks                  # the seek bar's tick, caught up too

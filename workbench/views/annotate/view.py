@@ -276,6 +276,8 @@ class AnnotateView(QtWidgets.QWidget):
     def showEvent(self, event) -> None:
         super().showEvent(event)
         if getattr(self, "_stale", False):
+            if self.session.media is not None:
+                self._refresh_marks()
             self._on_frame(self.session.frame)
 
     def _on_frame_ready(self, media_id: int, index: int, img) -> None:
@@ -291,6 +293,9 @@ class AnnotateView(QtWidgets.QWidget):
 
     def _on_landmarks(self, media_id: int, frame: int) -> None:
         m = self.session.media
+        if m is not None and m.id == media_id and not self.isVisible():
+            self._stale = True        # the hidden view (Annotate or Track) catches up when shown
+            return
         if m is not None and m.id == media_id:
             self._refresh_marks()
             if frame == self.session.frame:
