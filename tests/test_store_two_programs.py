@@ -25,7 +25,8 @@ from core.store import Project
 
 ROOT = Path(__file__).resolve().parents[1]
 CLIPS = ROOT / "sample_data" / "grid-s1"
-SECONDS = 30.0
+#: 30 s in the suite; the issue's minute: TFW_STRESS_SECONDS=60 pytest tests/test_store_two_programs.py
+SECONDS = float(os.environ.get("TFW_STRESS_SECONDS", "30"))
 
 #: The "window": the store as the GUI uses it (its main connection, a job thread with its own
 #: connection) and the Import dialog's file chooser on the project folder, every 0.3 s.
