@@ -58,7 +58,7 @@ class ResultsPanel(QtWidgets.QSplitter):
         side.addWidget(self.units_table)
         side.setSizes([330, 250])
         self.addWidget(side)
-        self.setSizes([520, 680])
+        self.setSizes([660, 540])          # the two faces near their native width
         self.preview.playClicked.connect(self.playClicked)
         self.preview.scrubbed.connect(self.scrubbed)
         self.trajectory.parameterPicked.connect(self.parameterPicked)
