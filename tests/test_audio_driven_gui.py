@@ -164,5 +164,8 @@ def test_workbench_acoustic_then_synth_audio_end_to_end(sample_store, tmp_path):
     try:
         summary = json.loads(out.stdout)
         assert summary["source"] == "acoustic predictor"
+        # drawn as every route draws: the mouth renderer in the talker's video, else the face
+        assert summary["renderer"] == ("whole-face" if summary["composited_into"] == "black"
+                                       else "mouth")
     except json.JSONDecodeError:
         assert "acoustic" in out.stdout

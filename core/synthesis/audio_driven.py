@@ -60,14 +60,13 @@ def make_audio_video(project_dir, out_mp4, audio, *, route: str = "acoustic", gr
                      method: str = "unit", selection: str = "search", n_best=None,
                      context=None, smoothing="gcv", csv_path=None, background=None,
                      backdrop=None, on_black: bool = False, feather: float = 3.0,
-                     progress=None, cancel=None) -> dict:
+                     renderer: str = "mouth", progress=None, cancel=None) -> dict:
     """The video of ``audio`` by ``route`` (module docstring); the summary of
-    :func:`core.synthesis.render.make_video`."""
-    import dataclasses
-
+    :func:`core.synthesis.render.make_video`. ``renderer``: as there (the default replaces
+    only the speech region in the talker's video, with recorded mouths)."""
     from core.media.progress import Reporter
-    from core.synthesis.render import (RenderError, make_video, open_background, render_video,
-                                       write_trajectory_csv)
+    from core.synthesis.render import (RenderError, composite_video, make_video,
+                                       open_background, write_trajectory_csv)
 
     if route not in ROUTES:
         raise RenderError(f"route must be one of {', '.join(ROUTES)}, got {route!r}")
@@ -86,7 +85,7 @@ def make_audio_video(project_dir, out_mp4, audio, *, route: str = "acoustic", gr
                                  context=context, smoothing=smoothing, csv_path=csv_path,
                                  background=background, backdrop=backdrop, on_black=on_black,
                                  feather=feather, method=method, selection=selection,
-                                 progress=progress, cancel=cancel)
+                                 renderer=renderer, progress=progress, cancel=cancel)
         summary["source"] = ("pocketsphinx words of the grammar" if grammar else
                              "pocketsphinx phone decoding")
         summary["words"] = words
@@ -94,7 +93,6 @@ def make_audio_video(project_dir, out_mp4, audio, *, route: str = "acoustic", gr
         return summary
 
     from core.synthesis.acoustic import project_acoustic, synthesize_acoustic
-    from core.synthesis.composite import talker_backdrop
     from core.synthesis.sources import SourceError, synthesis_inputs
 
     rep, t = Reporter(progress, cancel), {"start": time.perf_counter()}
@@ -111,22 +109,10 @@ def make_audio_video(project_dir, out_mp4, audio, *, route: str = "acoustic", gr
     res = synthesize_acoustic(pred, cb, str(audio))
     t["synth"] = time.perf_counter()
     bg = None if background is None or on_black else open_background(background)
-    pose, used, blend = None, None, 0.0
-    if bg is None and not on_black and (inputs.talker or backdrop) and inputs.is_store:
-        try:
-            bd = talker_backdrop(project_dir, cb, len(res), sentence=backdrop)
-        except ValueError as exc:
-            raise RenderError(str(exc)) from None
-        bg, pose = bd.for_frames(len(res))
-        used, blend = bd.sentence, feather
-        res = dataclasses.replace(res, params=bd.own_motion(cb, res.params))
-    elif bg is not None:
-        blend = feather
-    info = render_video(model, res, out_mp4, audio=str(audio), size=inputs.size, background=bg,
-                        pose=pose, feather=blend,
-                        progress=rep.sub(0.2, 1.0).step if progress or cancel else None,
-                        cancel=cancel)
-    t["video"] = time.perf_counter()
+    info, res, used, how, extra_notes = composite_video(
+        project_dir, inputs, model, res, out_mp4, str(audio), bg=bg, backdrop=backdrop,
+        on_black=on_black, feather=feather, renderer=renderer, rep=rep, t=t,
+        progress=progress, cancel=cancel)
     if csv_path is not None:
         write_trajectory_csv(csv_path, res)
     ms = lambda a, b: round((t[b] - t[a]) * 1e3, 1)
@@ -134,9 +120,10 @@ def make_audio_video(project_dir, out_mp4, audio, *, route: str = "acoustic", gr
              if bg is not None else "black")
     return {"output": str(out_mp4), "source": "acoustic predictor", "frames": info.n_frames,
             "fps": info.fps, "duration": round(res.duration, 3), "audio": info.has_audio,
-            "phones": "", "words": "", "notes": inputs.notes + res.notes, "fallbacks": [],
+            "phones": "", "words": "", "notes": inputs.notes + res.notes + extra_notes,
+            "renderer": how, "fallbacks": [],
             "settings": res.settings, "csv": None if csv_path is None else str(csv_path),
             "background": None if background is None else str(background), "backdrop": used,
             "composited_into": where, "model": inputs.model_source,
             "ms": {"input": 0.0, "load": ms("start", "load"), "synthesis": ms("load", "synth"),
-                   "render_and_encode": ms("synth", "video")}}
+                   "samples": ms("synth", "samples"), "render_and_encode": ms("samples", "video")}}

@@ -279,6 +279,54 @@ def open_background(path):
         raise RenderError(f"{p}: not a readable image or video ({exc})") from None
     return str(p)
 
+def composite_video(project, inputs, model, res, out_mp4, sound, *, bg=None, scene=None,
+                    backdrop: str | None = None, on_black: bool = False, feather: float = 3.0,
+                    renderer: str = "mouth", rep: Reporter, t: dict, progress=None, cancel=None):
+    """Where :func:`make_video`'s face goes (its docstring), drawn by ``renderer`` and encoded
+    with ``sound``: the synthesis result ``res`` into a new face's ``scene``, the talker's own
+    video (the backdrop's non-speech part, recorded mouth samples), ``bg`` or black. Used by
+    every route from parameters to video (:func:`make_video`, the acoustic route of
+    :mod:`core.synthesis.audio_driven`). Sets ``t["samples"]`` and ``t["video"]``; returns
+    ``(video info, res with the backdrop's own motion, backdrop used, renderer used, notes)``."""
+    import dataclasses
+    import time
+
+    from core.synthesis.composite import talker_backdrop
+    from core.synthesis.mouth_render import check_renderer, region_inputs
+
+    check_renderer(renderer)
+    pose, used, blend, how, region, samples = None, None, 0.0, "whole-face", None, None
+    notes: list = []
+    if scene is not None:
+        bg, pose = scene.for_frames(len(res))
+        blend = feather
+        how = "mouth-model" if renderer == "mouth" else renderer
+        region = region_inputs(how, model, inputs.codebook, res.params)[0]
+    elif bg is None and not on_black and (inputs.talker or backdrop) and inputs.is_store:
+        rep.step(0.15, "reading the talker's video")
+        try:
+            bd = talker_backdrop(project, inputs.codebook, len(res), sentence=backdrop)
+        except ValueError as exc:
+            raise RenderError(str(exc)) from None
+        bg, pose = bd.for_frames(len(res))
+        used, blend = bd.sentence, feather
+        res = dataclasses.replace(res, params=bd.own_motion(inputs.codebook, res.params))
+        how = renderer
+        if renderer != "whole-face":
+            rep.step(0.18, "recorded mouth samples")
+            region, samples, notes = region_inputs(renderer, model, inputs.codebook,
+                                                   res.params, directory=project)
+    elif bg is not None:
+        blend = feather
+    t["samples"] = time.perf_counter()
+    info = render_video(model, res, out_mp4, audio=sound, size=inputs.size, background=bg,
+                        pose=pose, feather=blend, renderer=how, region=region, samples=samples,
+                        progress=rep.sub(0.2, 1.0).step if progress or cancel else None,
+                        cancel=cancel)
+    t["video"] = time.perf_counter()
+    return info, res, used, how, notes
+
+
 
 def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, audio=None,
                transcript: str | None = None, n_best: int | None = None,
@@ -318,9 +366,6 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
     import tempfile
     import time
 
-    import dataclasses
-
-    from core.synthesis.composite import talker_backdrop
     from core.synthesis.methods import project_predictor, synthesize
     from core.synthesis.sources import SourceError, synthesis_inputs
 
@@ -348,37 +393,10 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
                          context=context, smoothing=smoothing,
                          fps=float(cb.settings.get("fps", 25.0)), predictor=predictor)
         t["synth"] = time.perf_counter()
-        from core.synthesis.mouth_render import check_renderer, region_inputs
-
-        check_renderer(renderer)
-        pose, used, blend, how, region, samples = None, None, 0.0, "whole-face", None, None
-        extra_notes: list = []
-        if scene is not None:
-            bg, pose = scene.for_frames(len(res))
-            blend = feather
-            how = "mouth-model" if renderer == "mouth" else renderer
-            region = region_inputs(how, model, cb, res.params)[0]
-        elif bg is None and not on_black and (inputs.talker or backdrop) and inputs.is_store:
-            rep.step(0.15, "reading the talker's video")
-            try:
-                bd = talker_backdrop(project, cb, len(res), sentence=backdrop)
-            except ValueError as exc:
-                raise RenderError(str(exc)) from None
-            bg, pose = bd.for_frames(len(res))
-            used, blend = bd.sentence, feather
-            res = dataclasses.replace(res, params=bd.own_motion(cb, res.params))
-            how = renderer
-            if renderer != "whole-face":
-                rep.step(0.18, "recorded mouth samples")
-                region, samples, extra_notes = region_inputs(
-                    renderer, model, cb, res.params, directory=project)
-        t["samples"] = time.perf_counter()
-        info = render_video(model, res, out_mp4, audio=sound, size=inputs.size, background=bg,
-                            pose=pose, feather=blend, renderer=how, region=region,
-                            samples=samples,
-                            progress=rep.sub(0.2, 1.0).step if progress or cancel else None,
-                            cancel=cancel)
-        t["video"] = time.perf_counter()
+        info, res, used, how, extra_notes = composite_video(
+            project, inputs, model, res, out_mp4, sound, bg=bg, scene=scene, backdrop=backdrop,
+            on_black=on_black, feather=feather, renderer=renderer, rep=rep, t=t,
+            progress=progress, cancel=cancel)
     if csv_path is not None:
         write_trajectory_csv(csv_path, res)
     ms = lambda a, b: round((t[b] - t[a]) * 1e3, 1)

@@ -123,6 +123,12 @@ def cmd_predictor(args) -> int:
                                              seed=args.seed, progress=progress_bar(args))
     except (CodebookError, PredictorError) as exc:
         raise CommandError(str(exc)) from None
+    return _report_trained(args, pred, path)
+
+
+def _report_trained(args, pred, path) -> int:
+    """What ``workbench predictor`` and ``workbench acoustic`` print about the stored network
+    (``--json``: its info as JSON)."""
     info = {"predictor": str(path), "parameters": pred.n_parameters,
             "bytes": path.stat().st_size, **pred.info}
     if args.json:
@@ -290,7 +296,8 @@ def _synth_audio_only(args) -> int:
                                    context=args.context, smoothing=args.smoothing,
                                    csv_path=args.csv, background=args.background,
                                    backdrop=args.backdrop, on_black=args.on_black,
-                                   feather=args.feather, progress=progress_bar(args))
+                                   feather=args.feather, renderer=args.renderer,
+                                   progress=progress_bar(args))
     except _synth_errors() as exc:
         raise CommandError(str(exc)) from None
     return _print_summary(args, summary, f"the face on {summary['composited_into']}",
@@ -322,16 +329,7 @@ def cmd_acoustic(args) -> int:
                                             seed=args.seed, progress=progress_bar(args))
     except (CodebookError, PredictorError, VideoError) as exc:
         raise CommandError(str(exc)) from None
-    info = {"predictor": str(path), "parameters": pred.n_parameters,
-            "bytes": path.stat().st_size, **pred.info}
-    if args.json:
-        print(json.dumps(info, indent=1))
-        return 0
-    print(f"wrote {path}: {pred.n_parameters:,} weights ({path.stat().st_size / 1e6:.1f} MB), "
-          f"trained on {info['sentences']} sentences ({info['frames']} frames) in "
-          f"{info['train_seconds']:.0f} s, {info['epochs']} epochs, validation error "
-          f"{info['best_validation_mse']:.4f}")
-    return 0
+    return _report_trained(args, pred, path)
 
 
 def _synth_face(args) -> int:
