@@ -234,7 +234,8 @@ def synthesize_acoustic(predictor, codebook, audio, *, rate: int | None = None,
     ``rate``): one frame per ``1 / fps`` of the audio, the non-speech part neutral, no phones
     (``segments`` empty), no unit choices."""
     from core.synthesis.learned import PredictorError
-    from core.synthesis.unit_selection import SynthError, SynthResult, mean_pose
+    from core.synthesis.unit_selection import (SynthError, SynthResult, clamp_trajectory,
+                                               mean_pose)
 
     if predictor.features != "acoustic":
         raise PredictorError("not an acoustic predictor")
@@ -254,13 +255,7 @@ def synthesize_acoustic(predictor, codebook, audio, *, rate: int | None = None,
     sp = codebook.speech
     unsm = sp.from_coords(raw)
     out = sp.from_coords(zs)
-    notes = []
-    if clamp_sd is not None:
-        lim = float(clamp_sd) * np.asarray(codebook.scale, float)
-        if np.any(np.abs(out) > lim):
-            notes.append(f"{int(np.sum(np.abs(out) > lim))} parameter values clipped to "
-                         f"+-{clamp_sd:g} sd")
-        out, unsm = np.clip(out, -lim, lim), np.clip(unsm, -lim, lim)
+    unsm, out, notes = clamp_trajectory(unsm, out, codebook.scale, clamp_sd)
     settings = {"method": "acoustic", "fps": fps, "smooth": float(a), "clamp_sd": clamp_sd,
                 "speech_only": True,
                 "lookahead_s": AcousticFeatures.from_info(

@@ -309,8 +309,8 @@ def synthesize_learned(predictor: Predictor, codebook, segments, *, fps: float =
     """A :class:`core.synthesis.SynthResult` from the predictor: ``z_S`` per frame, the
     non-speech part at the talker's neutral values, silence at the closed-mouth rest
     (as :func:`core.synthesis.synthesize_parameters`), no unit choices."""
-    from core.synthesis.unit_selection import (SynthResult, _segments, mean_pose,
-                                               smooth_trajectory, talker_silence)
+    from core.synthesis.unit_selection import (SynthResult, _segments, clamp_trajectory,
+                                               mean_pose, smooth_trajectory, talker_silence)
 
     segs = _segments(segments)
     t0, t1 = segs[0].start, segs[-1].end
@@ -325,13 +325,7 @@ def synthesize_learned(predictor: Predictor, codebook, segments, *, fps: float =
         zs = talker_silence(sp, segs, times, zs)
     out = sp.from_coords(zs) if n else np.zeros((0, len(codebook.scale)))
     smoothed, lam = smooth_trajectory(out, smoothing)
-    notes = []
-    if clamp_sd is not None:
-        lim = float(clamp_sd) * np.asarray(codebook.scale, float)
-        if np.any(np.abs(smoothed) > lim):
-            notes.append(f"{int(np.sum(np.abs(smoothed) > lim))} parameter values clipped to "
-                         f"+-{clamp_sd:g} sd")
-        out, smoothed = np.clip(out, -lim, lim), np.clip(smoothed, -lim, lim)
+    out, smoothed, notes = clamp_trajectory(out, smoothed, codebook.scale, clamp_sd)
     ends = np.array([s.end for s in segs])
     owner = np.minimum(np.searchsorted(ends, times, side="right"), len(segs) - 1)
     joins = np.flatnonzero(np.diff(owner)) + 1

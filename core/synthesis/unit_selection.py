@@ -484,12 +484,8 @@ def synthesize_parameters(codebook, segments, *, n_best: int = 3, context: int =
     smoothed, lam = smooth_trajectory(out, smoothing)
     if lam is None and smoothing not in (None, "off") and n < 5:
         notes.append(f"only {n} frames: not smoothed (a smoothing spline needs 5)")
-    if clamp_sd is not None:
-        lim = float(clamp_sd) * np.asarray(cb.scale, float)
-        clipped = int(np.sum(np.abs(smoothed) > lim))
-        out, smoothed = np.clip(out, -lim, lim), np.clip(smoothed, -lim, lim)
-        if clipped:
-            notes.append(f"{clipped} parameter values clipped to +-{clamp_sd:g} sd")
+    out, smoothed, clip_notes = clamp_trajectory(out, smoothed, cb.scale, clamp_sd)
+    notes += clip_notes
     joins = np.unique(bounds[1:-1])
     joins = joins[(joins > 0) & (joins < n)]
     settings = {"n_best": n_best, "context": C, "fps": float(fps),
@@ -500,6 +496,18 @@ def synthesize_parameters(codebook, segments, *, n_best: int = 3, context: int =
                 float(smoothing), "exclude_sentences": list(exclude_sentences)}
     return SynthResult(times, smoothed, out, choices, notes, joins.astype(np.int64), float(fps),
                        int(cb.n_shape), ix.pose.copy(), lam, tuple(segs), settings)
+
+
+def clamp_trajectory(out: np.ndarray, smoothed: np.ndarray, scale, clamp_sd: float | None):
+    """``(out, smoothed, notes)``: both (n, K) raw trajectories clipped to ``+-clamp_sd`` sd of
+    ``scale`` (K,) (None: as they are), and a note of how many values of ``smoothed`` were
+    clipped (every synthesiser's last step)."""
+    if clamp_sd is None:
+        return out, smoothed, []
+    lim = float(clamp_sd) * np.asarray(scale, float)
+    clipped = int(np.sum(np.abs(smoothed) > lim))
+    notes = [f"{clipped} parameter values clipped to +-{clamp_sd:g} sd"] if clipped else []
+    return np.clip(out, -lim, lim), np.clip(smoothed, -lim, lim), notes
 
 
 def talker_silence(speech, segs: list[Segment], times: np.ndarray, zs: np.ndarray
