@@ -267,29 +267,15 @@ def synthesize_acoustic(predictor, codebook, audio, *, rate: int | None = None,
 def project_acoustic(directory, codebook=None):
     """``(predictor or None, note or None)``: ``PROJECT/acoustic.npz`` if trained on the
     project's current codebook (as :func:`core.synthesis.methods.project_predictor`)."""
-    from core.synthesis.codebook import _sha256
-    from core.synthesis.learned import Predictor, PredictorError
+    from core.synthesis.learned import load_current
 
     directory = Path(directory)
     path = directory / ACOUSTIC_FILE
     if not path.exists():
         return None, (f"no acoustic predictor in {directory}: train one "
                       "(workbench acoustic PROJECT)")
-    try:
-        pred = Predictor.load(path)
-    except PredictorError as exc:
-        return None, str(exc)
-    if pred.features != "acoustic":
-        return None, f"{path}: not an acoustic predictor"
-    cb_file = directory / "codebook.npz"
-    want = pred.info.get("codebook_sha256")
-    if cb_file.exists() and want and want != _sha256(cb_file):
-        return None, (f"{path.name} was trained on an earlier codebook: retrain it "
-                      "(workbench acoustic PROJECT)")
-    if codebook is not None and getattr(codebook, "speech", None) is not None \
-            and pred.n_speech != codebook.speech.n_speech:
-        return None, f"{path.name} does not match the codebook's speech space: retrain it"
-    return pred, None
+    return load_current(path, codebook, retrain="workbench acoustic PROJECT",
+                        features="acoustic")
 
 
 def train_project_acoustic(directory, *, progress=None, cancel=None, **kwargs):

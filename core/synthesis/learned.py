@@ -148,6 +148,31 @@ class Predictor:
 _VISEME_ROW = {p: i for i, cls in enumerate(VISEMES.values()) for p in cls}
 
 
+def load_current(path, codebook=None, *, retrain: str, features: str | None = None):
+    """``(predictor or None, note or None)``: the network stored at ``path`` (a project's
+    ``predictor.npz`` or ``acoustic.npz``) if it is still the project's: trained on the
+    ``codebook.npz`` beside it (the SHA-256 recorded at training) and on ``codebook``'s speech
+    space, of the kind ``features`` (None: any); else a note saying why not and the command
+    that retrains it (``retrain``)."""
+    from core.synthesis.codebook import _sha256
+
+    path = Path(path)
+    try:
+        pred = Predictor.load(path)
+    except PredictorError as exc:
+        return None, str(exc)
+    if features is not None and pred.features != features:
+        return None, f"{path}: not an {features} predictor"
+    cb_file = path.parent / "codebook.npz"
+    want = pred.info.get("codebook_sha256")
+    if cb_file.exists() and want and want != _sha256(cb_file):
+        return None, f"{path.name} was trained on an earlier codebook: retrain it ({retrain})"
+    if codebook is not None and getattr(codebook, "speech", None) is not None \
+            and pred.n_speech != codebook.speech.n_speech:
+        return None, f"{path.name} does not match the codebook's speech space: retrain it"
+    return pred, None
+
+
 def window_features(segments, n: int, fps: float, t0: float = 0.0,
                     width: int = INPUT_FRAMES) -> np.ndarray:
     """(n, d) float32 inputs of frames ``t0 + i / fps`` of phone ``segments``: the one-hot

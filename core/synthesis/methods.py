@@ -66,26 +66,12 @@ def project_predictor(directory, codebook=None):
     """``(predictor or None, note or None)``: ``PROJECT/predictor.npz`` if it was trained on
     the project's current codebook (its SHA-256 is recorded at training); a note says why
     there is none or why it is out of date."""
-    from core.synthesis.codebook import _sha256
-    from core.synthesis.learned import Predictor, PredictorError
+    from core.synthesis.learned import load_current
 
-    directory = Path(directory)
-    path = directory / PREDICTOR_FILE
+    path = Path(directory) / PREDICTOR_FILE
     if not path.exists():
         return None, None
-    try:
-        pred = Predictor.load(path)
-    except PredictorError as exc:
-        return None, str(exc)
-    cb_file = directory / "codebook.npz"
-    want = pred.info.get("codebook_sha256")
-    if cb_file.exists() and want and want != _sha256(cb_file):
-        return None, (f"{path.name} was trained on an earlier codebook: retrain it "
-                      "(workbench predictor PROJECT)")
-    if codebook is not None and getattr(codebook, "speech", None) is not None \
-            and pred.n_speech != codebook.speech.n_speech:
-        return None, f"{path.name} does not match the codebook's speech space: retrain it"
-    return pred, None
+    return load_current(path, codebook, retrain="workbench predictor PROJECT")
 
 
 def train_project_predictor(directory, *, progress=None, cancel=None, **kwargs):
