@@ -82,8 +82,9 @@ class AnySpeech(QtCore.QObject):
         from core.synthesis.acoustic import train_project_acoustic
 
         v = self.view
-        if v.run_bar.busy() or v.directory is None or v.codebook is None:
-            v._say("Busy: wait for the running job or cancel it")
+        blocked = v.train_blocked()
+        if blocked:
+            v._say(blocked)
             return None
         directory = v.directory
 

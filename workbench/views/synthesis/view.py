@@ -267,12 +267,21 @@ class SynthView(QtWidgets.QWidget):
         else:
             self.method_picker.set_predictor_state(why or "no predictor yet", False)
 
+    def train_blocked(self) -> str | None:
+        """Why a predictor cannot be trained now (None: it can)."""
+        if self.run_bar.busy():
+            return "Busy: wait for the running job or cancel it"
+        if self.directory is None or self.codebook is None:
+            return self.message.text() or NO_PROJECT_TEXT     # says what is missing
+        return None
+
     def train_predictor(self):
         """Train the learned predictor on the codebook in the background (job "predictor")."""
         from core.synthesis.methods import train_project_predictor
 
-        if self.run_bar.busy() or self.directory is None or self.codebook is None:
-            self._say("Busy: wait for the running job or cancel it")
+        blocked = self.train_blocked()
+        if blocked:
+            self._say(blocked)
             return None
         directory = self.directory
 
