@@ -33,7 +33,7 @@ from core.media.atomic import FILE_MODE, atomic_open
 from core.media.progress import CancelFn, ProgressFn, Reporter
 
 __all__ = ["VideoError", "VideoInfo", "probe", "write_video", "read_audio", "write_wav",
-           "VideoReader", "set_decode_threads"]
+           "VideoReader", "set_decode_threads", "ffmpeg_words"]
 
 _COUNTED = frozenset({"mpeg", "mpegts", "mpegvideo", "mpeg1video", "m2v"})
 _MP4_FAMILY = ("mov", "mp4")
@@ -85,6 +85,32 @@ class VideoInfo:
 
 
 # ----------------------------------------------------------------------------------- helpers
+#: FFmpeg's messages a user meets, in words ({kind}: "file", or "video file" ...)
+_FFMPEG_WORDS = (("Invalid data found", "not a {kind} PyAV/FFmpeg can read: invalid data"),
+                 ("No such file", "no such file"),
+                 ("Permission denied", "permission denied (cannot read it)"),
+                 ("End of file", "not a {kind} PyAV/FFmpeg can read: it ends before its "
+                                 "first frame"))
+
+
+def ffmpeg_words(exc: BaseException, path=None, what: str | None = None) -> str:
+    """PyAV/FFmpeg's error ``exc`` in words, without its errno and the file's path (which the
+    caller names): "not a file PyAV/FFmpeg can read: invalid data" (``what="video"``: "not
+    a video file ...") for "[Errno 1094995529] Invalid data found when processing input:
+    '/path/bad.mp4'"."""
+    import re
+
+    text = str(exc)
+    kind = f"{what} file" if what else "file"
+    for known, words in _FFMPEG_WORDS:
+        if known in text:
+            return words.format(kind=kind)
+    if path is not None:
+        text = text.replace(f": '{path}'", "").replace(f"{path}: ", "").replace(
+            str(path), Path(path).name)
+    return re.sub(r"\[Errno -?\d+\]\s*", "", text)
+
+
 def _open(path, what: str = "video"):
     """Open ``path`` for reading with PyAV, turning every failure into :class:`VideoError`."""
     p = Path(path)
@@ -97,7 +123,7 @@ def _open(path, what: str = "video"):
     try:
         return av.open(str(p), "r")
     except (av.FFmpegError, OSError, ValueError, UnicodeDecodeError) as exc:
-        raise VideoError(f"{p}: not a readable {what} ({exc})") from exc
+        raise VideoError(f"{p}: not a readable {what} ({ffmpeg_words(exc, p)})") from exc
 
 
 #: FFmpeg opens almost anything: text through its tty demuxer as "ansi" video, a still image
@@ -192,7 +218,7 @@ def probe(path: Union[str, os.PathLike]) -> VideoInfo:
     try:
         return _info(container, Path(path))
     except av.FFmpegError as exc:
-        raise VideoError(f"{path}: not a readable video ({exc})") from exc
+        raise VideoError(f"{path}: not a readable video ({ffmpeg_words(exc, path)})") from exc
     finally:
         container.close()
 
@@ -428,7 +454,8 @@ class VideoReader:
         except BaseException as exc:
             self._container.close()
             if isinstance(exc, av.FFmpegError):
-                raise VideoError(f"{self.path}: not a readable video ({exc})") from exc
+                raise VideoError(f"{self.path}: not a readable video "
+                                 f"({ffmpeg_words(exc, self.path)})") from exc
             raise
         self._decoder: Optional[Iterator] = None
         self._counting: Optional[bool] = None

@@ -124,22 +124,12 @@ class ImportReport:
 def video_error_text(exc: BaseException, video: Path) -> str:
     """FFmpeg's error about ``video`` in words, naming the file: "bad.mp4: not a video file
     PyAV/FFmpeg can read: invalid data" instead of "[Errno 1094995529] Invalid data found
-    when processing input: '/path/bad.mp4'"."""
-    import re
+    when processing input: '/path/bad.mp4'" (:func:`core.media.video.ffmpeg_words`; a
+    :class:`~core.media.VideoError` already names the file and says it in words)."""
+    from core.media.video import ffmpeg_words
 
-    text = str(exc)
-    for known, words in (("Invalid data found", "not a video file PyAV/FFmpeg can read: "
-                                                "invalid data"),
-                         ("No such file", "no such file"),
-                         ("Permission denied", "permission denied (cannot read it)"),
-                         ("End of file", "not a video file PyAV/FFmpeg can read: it ends "
-                                         "before its first frame")):
-        if known in text:
-            return f"{video.name}: {words}"
-    text = text.replace(f"{video}: ", "").replace(str(video), video.name)
-    text = re.sub(r"\[Errno -?\d+\]\s*", "", text)
-    return f"{video.name}: {text}"
-
+    cause = exc.__cause__ if exc.__cause__ is not None else exc     # FFmpeg's own error
+    return f"{video.name}: {ffmpeg_words(cause, video, 'video')}"
 
 #: An alignment may run past the end of its video by this many frames (rounding, a final
 #: silence); by more, the video is probably truncated and the recording is refused.
