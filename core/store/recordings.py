@@ -124,12 +124,13 @@ class ImportReport:
 def video_error_text(exc: BaseException, video: Path) -> str:
     """FFmpeg's error about ``video`` in words, naming the file: "bad.mp4: not a video file
     PyAV/FFmpeg can read: invalid data" instead of "[Errno 1094995529] Invalid data found
-    when processing input: '/path/bad.mp4'" (:func:`core.media.video.ffmpeg_words`; a
-    :class:`~core.media.VideoError` already names the file and says it in words)."""
+    when processing input: '/path/bad.mp4'" (:func:`core.media.video.ffmpeg_words` of the
+    FFmpeg error a :class:`~core.media.VideoError` was raised from)."""
     from core.media.video import ffmpeg_words
 
     cause = exc.__cause__ if exc.__cause__ is not None else exc     # FFmpeg's own error
     return f"{video.name}: {ffmpeg_words(cause, video, 'video')}"
+
 
 #: An alignment may run past the end of its video by this many frames (rounding, a final
 #: silence); by more, the video is probably truncated and the recording is refused.
