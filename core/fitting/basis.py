@@ -45,13 +45,7 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-import scipy.sparse as sp
 from scipy.ndimage import distance_transform_edt
-
-try:                    # the kernel of ``csr_matrix @ dense`` without scipy's dispatch (~10 us)
-    from scipy.sparse._sparsetools import csr_matvecs as _csr_matvecs
-except ImportError:     # pragma: no cover - private in scipy; the public product then
-    _csr_matvecs = None
 
 from core.model.warp import PiecewiseAffineWarp
 from core.shape.align import Similarity
@@ -117,46 +111,52 @@ def _gradient(img: np.ndarray) -> np.ndarray:
 class WarpSampler:
     """:meth:`PiecewiseAffineWarp.to_base` of a grey float32 image with its maps precomputed
     (issue #23): the warp's runs of pixels sharing a triangle and a row get their start
-    position and per-pixel step from one sparse product ``B @ S`` (3 vertex weights per run,
-    the same weights ``to_base`` uses), then the per-pixel positions ``start + k step`` (the
-    same complex64 arithmetic, so the samples are bit-identical to ``to_base``) feed one
-    ``cv2.remap``. Finite shapes only (the fitter checks them); read-only, thread-safe."""
+    position and per-pixel step from their three vertices (the weights ``to_base`` uses, the
+    same float64 sums), the per-pixel positions are ``start + k step`` in the same float32
+    arithmetic (:func:`core.fitting.kernels.positions`, compiled), so the samples of the one
+    ``cv2.remap`` are bit-identical to ``to_base``. Finite shapes only (the fitter checks
+    them); read-only, thread-safe.
+
+    Attributes: ``vi`` (3, r) int64 vertex ids and ``wt`` (2, 3, r) float64 weights of each
+    run's start and step, ``starts`` (r + 1,) int64 first pixel of each run, ``k`` (n_pad,)
+    float32 offset of each pixel in its run, ``layout`` (rows, cols) of the maps (``rows *
+    cols = n_pad >= n_pixels``, the last run is padding)."""
 
     def __init__(self, warp: PiecewiseAffineWarp):
-        vi, w = warp._run_vi, warp._run_w                       # (3, r), (2, 3, r)
-        r = vi.shape[1]
-        self.n_runs, self.n_pixels, self.layout = r, warp.n_pixels, warp._layout
-        rows = np.repeat(np.arange(2 * r), 3)
-        cols = np.concatenate([vi.T, vi.T]).ravel()
-        data = np.concatenate([w[0].T, w[1].T]).ravel()
-        self.B = sp.csr_matrix((data, (rows, cols)), shape=(2 * r, len(warp.base_points)))
-        self.run_of_pixel = np.repeat(np.arange(r), warp._run_counts)
-        self.k = warp._k
-        self._csr = (2 * r, self.B.shape[1], self.B.indptr, self.B.indices, self.B.data)
+        from core.fitting import kernels          # Numba: imported when a fitter is built
+
+        self._positions = kernels.positions
+        self.similarity = kernels.similarity_to        # used by FitLevel.similarity_to
+        self.n_pixels, self.layout = warp.n_pixels, warp._layout
+        self.vi = np.ascontiguousarray(warp._run_vi, dtype=np.int64)         # (3, r)
+        self.wt = np.ascontiguousarray(warp._run_w, dtype=np.float64)        # (2, 3, r)
+        self.starts = np.r_[0, np.cumsum(warp._run_counts)].astype(np.int64)
+        self.k = np.ascontiguousarray(warp._k, dtype=np.float32)
+        self.n_runs = self.vi.shape[1]
+
+    def maps(self, S: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """(n_pad, 2) float32 x, y of every base pixel (plus layout padding) for shape S
+        ((n, 2) float64, finite), into ``out`` if given."""
+        if out is None:
+            out = np.empty((len(self.k), 2), np.float32)
+        self._positions(self.vi, self.wt, np.ascontiguousarray(S, dtype=np.float64),
+                        self.starts, self.k, out)
+        return out
 
     def positions(self, S: np.ndarray) -> np.ndarray:
         """(n_pad,) complex64 x + iy of every base pixel (plus layout padding) for shape S."""
-        if _csr_matvecs is not None:
-            n_rows, n_cols, ip, ix, data = self._csr
-            out = np.zeros((n_rows, 2))
-            _csr_matvecs(n_rows, n_cols, 2, ip, ix, data,
-                         np.ascontiguousarray(S, dtype=np.float64).ravel(), out.ravel())
-        else:
-            out = self.B @ S
-        sc = out.astype(np.float32).view(np.complex64).ravel()
-        r, idx = self.n_runs, self.run_of_pixel
-        out = sc[r:].take(idx)
-        out *= self.k
-        out += sc[:r].take(idx)
-        return out
+        return self.maps(S).view(np.complex64).ravel()
+
+    def remap(self, img: np.ndarray, maps: np.ndarray) -> np.ndarray:
+        """Samples of a 2-D float32 image at ``maps`` (n_pad, 2): (n_pad,) float32."""
+        out = cv2.remap(img, maps.reshape(*self.layout, 2), None, cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
+        return out.reshape(-1)
 
     def sample(self, img: np.ndarray, S: np.ndarray) -> np.ndarray:
         """``warp.to_base(img, S)`` for a 2-D float32 image and a finite (n, 2) float64 S:
         (n_pix,) float32 (a fresh array)."""
-        maps = self.positions(S).view(np.float32).reshape(*self.layout, 2)
-        out = cv2.remap(img, maps, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
-                        borderValue=0.0)
-        return out.reshape(-1)[: self.n_pixels]
+        return self.remap(img, self.maps(S))[: self.n_pixels]
 
 
 def _rot90(v: np.ndarray) -> np.ndarray:
@@ -375,9 +375,8 @@ class FitLevel:
     def similarity_to(self, S: np.ndarray) -> tuple[complex, complex]:
         """The least-squares similarity s0 -> S (n, 2) finite, as complex (m, t): ``z -> m z +
         t`` (the fitter's ``_procrustes(s0, S)``, in a few products)."""
-        zd = np.ascontiguousarray(S, dtype=np.float64).view(np.complex128).ravel()
-        m = complex(np.vdot(self._s0c, zd)) / self._s0c_norm
-        return m, complex(zd.mean()) - m * self._s0_mean
+        return self.sampler.similarity(np.ascontiguousarray(S, dtype=np.float64),
+                                       self._s0c, self._s0c_norm, self._s0_mean)
 
     # --- per-iteration algebra ------------------------------------------------------------------
     def template_gradient(self, lam: np.ndarray) -> np.ndarray:

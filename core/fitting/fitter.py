@@ -85,6 +85,14 @@ _FIX_WEIGHT = 1e6      # projection weight of a user-fixed vertex (free vertices
 _CLAMP_SD = 3.0        # shape coefficients are kept within +-3 sd (not with fixed points)
 _COARSE_EPS = 0.1      # px of the level's image: stop threshold of the coarser levels
 _PREDICT = 0.9         # stop early when moves shrink by this ratio or less (module docstring)
+_NO_LIMIT = np.zeros(0)
+
+
+def _kernels():
+    """:mod:`core.fitting.kernels` (Numba, ~0.3 s to import: only when a fit runs)."""
+    from core.fitting import kernels
+
+    return kernels
 
 
 class FitErrors(Sequence):
@@ -414,10 +422,11 @@ class AAMFitter:
             converged = ok
         # final error at the finest level (or at the level where the fit diverged)
         if np.isfinite(S).all():
-            errors.append(self._final_error(lev, feats[d], state[3]))
+            errors.append(self._final_error(lev, feats[d], state[3],
+                                            state[4] if len(state) > 4 else None))
         else:
             errors.append(float("nan"))
-        M, t, c, _ = state
+        M, t, c = state[:3]
         # image similarity N (level pixels -> image) after the level's frame_from_model
         mN = complex(M[0, 0], M[1, 0]) * z
         tN = complex(t[0], t[1]) * z + complex(0.5 * z - 0.5 + x0, 0.5 * z - 0.5 + y0)
@@ -444,16 +453,15 @@ class AAMFitter:
             return mv(self._app_components, a - self._app_mean).astype(float)
 
     @classmethod
-    def _final_error(cls, lev: FitLevel, img: np.ndarray, S: np.ndarray) -> float:
+    def _final_error(cls, lev: FitLevel, img: np.ndarray, S: np.ndarray,
+                     maps: np.ndarray | None = None) -> float:
         """``_error(lev, img, S)[0]`` (the fast sampler and the appearance rows only where
-        the image is grey float32)."""
+        the image is grey float32); ``maps`` the sampler's maps of S if known."""
         if lev.n_channels != 1 or img.ndim != 2 or img.dtype != np.float32:
             return cls._error(lev, img, S)[0]
-        e0 = lev.sampler.sample(img, S)
-        e0 -= lev.A0
-        lam = lev.A @ e0
-        r2 = float(np.dot(e0, e0)) - float(np.dot(lam, lam))
-        return float(np.sqrt(max(r2, 0.0) / len(e0)))
+        sm = lev.sampler
+        rem = sm.remap(img, sm.maps(S) if maps is None else maps)
+        return float(_kernels().residual_rms(rem, lev.A0, lev.A))
 
     # ------------------------------------------------------------------------------------------
     @staticmethod
@@ -487,23 +495,9 @@ class AAMFitter:
         With ``w = 1 / m`` the coefficients ``P view(w (S - t) - s0)`` are ``Re w P S + Im w
         P iS - Re(w t) P 1 - Im(w t) P i - P s0``: two products per call (``P_unit`` = ``P [1,
         i, s0]``), then a few scalar operations per similarity pass."""
-        zS = np.ascontiguousarray(S, dtype=np.float64).view(np.complex128).ravel()
-        G = np.empty((P.shape[0], 5))
-        G[:, 0] = P @ zS.view(np.float64)
-        G[:, 1] = P @ (1j * zS).view(np.float64)
-        G[:, 2:] = -P_unit
-        Gs = lev.sim_from_c @ G[:4]                                         # (4, 5)
-        m, tz = complex(M[0, 0], M[1, 0]), complex(t[0], t[1])
-        for _ in range(4):
-            w = 1.0 / m
-            wt = w * tz
-            v = np.array([w.real, w.imag, wt.real, wt.imag, 1.0])
-            al, be, tx, ty = (Gs @ v).tolist()
-            tz += m * complex(tx, ty)
-            m *= complex(1.0 + al, be)
-            if max(abs(al), abs(be)) < 1e-10 and max(abs(tx), abs(ty)) < 1e-8:
-                break
-        c = G[4:] @ v
+        m, tz, c = _kernels().project_vertices(np.ascontiguousarray(S, dtype=np.float64), P,
+                                               P_unit, lev.sim_from_c, complex(M[0, 0], M[1, 0]),
+                                               complex(t[0], t[1]))
         return np.array([[m.real, -m.imag], [m.imag, m.real]]), np.array([tz.real, tz.imag]), c
 
     @staticmethod
@@ -549,6 +543,9 @@ class AAMFitter:
         algo = self.algorithm
         po = algo == "project-out"
         R, A, TTB, sim2 = lev.R, lev.A, lev.TTB, lev.sim2
+        if po:
+            return self._project_out_compiled(lev, img, S, caug, m, tz, lim, cap, eps,
+                                              scale0, errors)
         Zc = np.empty((5, len(c)))           # c = (Re w, Im w, Re wt, Im wt, 1) @ Zc
         Zc[2:] = lev.shape_Gu.T
         (u00, u01, u02), (u10, u11, u12), (u20, u21, u22), (u30, u31, u32) = \
@@ -616,6 +613,43 @@ class AAMFitter:
                     return (_mat(m), _vec(tz), c.copy(), S), it, True, False
             prev_move = move
         return (_mat(m), _vec(tz), c.copy(), S), cap, False, False
+
+    @staticmethod
+    def _project_out_compiled(lev: FitLevel, img: np.ndarray, S: np.ndarray, caug: np.ndarray,
+                              m: complex, tz: complex, lim, cap: int, eps: float,
+                              scale0: float, errors: FitErrors):
+        """The project-out iterations of :meth:`_fit_level_fast` as two calls each: the
+        remap and one compiled step (:func:`core.fitting.kernels.project_out_step`, the same
+        arithmetic). ``caug`` = (1, c) and ``S`` its vertices; returns as ``_fit_level``."""
+        sm = lev.sampler
+        step, remap = _kernels().project_out_step, sm.remap
+        A0, R, A, TTB, sim2 = lev.A0, lev.R, lev.A, lev.TTB, lev.sim2
+        sim_Gu, shape_Gu, s0_Qs = lev.sim_Gu, lev.shape_Gu, lev.s0_Qs
+        vi, wt, starts, kk = sm.vi, sm.wt, sm.starts, sm.k
+        lim = _NO_LIMIT if lim is None else np.ascontiguousarray(lim, dtype=np.float64)
+        S = np.ascontiguousarray(S, dtype=np.float64)
+        S_next = np.empty_like(S)
+        maps = sm.maps(S)
+        E = np.empty((cap, lev.n_pixels), np.float32)      # every iteration's error image
+        c = caug[1:]
+        lo, hi = 0.2 * scale0, 5.0 * scale0
+        prev_move = 0.0
+        for it in range(1, cap + 1):
+            e0 = E[it - 1]
+            m, tz, move = step(remap(img, maps), A0, R, TTB, sim2, sim_Gu, shape_Gu, s0_Qs,
+                               caug, m, tz, lim, S, S_next, e0, vi, wt, starts, kk, maps)
+            errors.append_pending(A, e0)
+            if not move < np.inf or not lo < abs(m) < hi:
+                return (_mat(m), _vec(tz), c.copy(), S), it, False, True
+            S, S_next = S_next, S
+            if move < eps:
+                return (_mat(m), _vec(tz), c.copy(), S, maps), it, True, False
+            if _PREDICT is not None and prev_move > 0.0:
+                r = move / prev_move
+                if r < _PREDICT and move * r / (1.0 - r) < eps:
+                    return (_mat(m), _vec(tz), c.copy(), S, maps), it, True, False
+            prev_move = move
+        return (_mat(m), _vec(tz), c.copy(), S, maps), cap, False, False
 
     def _fit_level_general(self, lev: FitLevel, img: np.ndarray, S: np.ndarray, fixed,
                            cap: int, eps: float, errors: list[float]):

@@ -1,0 +1,324 @@
+"""Compiled kernels of one fitting iteration (issue #23), with Numba.
+
+The NumPy iteration of :mod:`core.fitting.fitter` was a sequence of ~30 small calls (warp
+positions, residual, products, the similarity loop), each paying a few microseconds of
+dispatch, more than its arithmetic on a 9,400-pixel model. Here an iteration is two calls:
+``cv2.remap`` (OpenCV's vectorised bilinear sampling, unchanged) and one compiled step.
+
+* :func:`positions` -- the sampling maps of :class:`core.fitting.basis.WarpSampler`: each run
+  of pixels' start and step as the same float64 sums of its three vertices, rounded to
+  float32, and ``start + k step`` per pixel in float32, so the maps (and the samples) are
+  bit-identical to ``PiecewiseAffineWarp.to_base``'s.
+* :func:`project_out_step` -- the rest of a project-out iteration of
+  ``AAMFitter._fit_level_fast``: ``e0 = I(W) - A0``, ``dc = R e0``, the composition and
+  projection in the reference frame from ``TTB``, the similarity as complex scalars, the +-3
+  sd clamp, the next vertices, their largest move, and the next iteration's maps.
+* :func:`simultaneous_terms` -- the per-iteration algebra of the simultaneous / alternating
+  algorithms after the warp: ``A e0``, ``|e0|^2``, the template gradient times ``e0``, ``SD^T
+  e0`` and the Hessian terms from the packed quadratic forms, without temporaries.
+
+Products over pixels are reductions compiled with ``fastmath`` (reassociated, vectorised):
+equal to BLAS's to float32 rounding, as BLAS's own results are between builds and CPUs.
+
+Shapes: ``S`` (n_points, 2) float64 image pixels, x then y; ``maps`` (n_pad, 2) float32 x then y
+(the warp's layout, ``n_pad >= n_pix``); ``rem`` (n_pad,) float32 remapped samples; ``A0``
+(n_pix,) float32 grey levels; ``R`` (nq, n_pix) float32; ``TTB`` (1 + k, 2 nq^2 + 2 nq) float64;
+``caug`` (1 + k,) float64 = (1, c), c the shape coefficients (reference pixels).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["positions", "project_out_step", "simultaneous_terms", "similarity_to",
+           "project_vertices", "residual_rms"]
+
+_EXACT = dict(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+_FAST = dict(_EXACT, fastmath=True)
+
+
+@njit(**_EXACT)
+def positions(vi, wt, S, starts, kk, maps):
+    """Sampling maps of shape ``S`` into ``maps`` (n_pad, 2) float32.
+
+    ``vi`` (3, r) vertex ids and ``wt`` (2, 3, r) weights of each run's start (``wt[0]``) and
+    per-pixel step (``wt[1]``); ``starts`` (r + 1,) first pixel of each run; ``kk`` (n_pad,)
+    float32 offset of each pixel in its run. The sums are those of ``B @ S`` in
+    ``WarpSampler`` (zero plus the three terms in order, float64)."""
+    r = vi.shape[1]
+    for j in range(r):
+        a, b, c = vi[0, j], vi[1, j], vi[2, j]
+        sx = 0.0 + wt[0, 0, j] * S[a, 0]
+        sx += wt[0, 1, j] * S[b, 0]
+        sx += wt[0, 2, j] * S[c, 0]
+        sy = 0.0 + wt[0, 0, j] * S[a, 1]
+        sy += wt[0, 1, j] * S[b, 1]
+        sy += wt[0, 2, j] * S[c, 1]
+        tx = 0.0 + wt[1, 0, j] * S[a, 0]
+        tx += wt[1, 1, j] * S[b, 0]
+        tx += wt[1, 2, j] * S[c, 0]
+        ty = 0.0 + wt[1, 0, j] * S[a, 1]
+        ty += wt[1, 1, j] * S[b, 1]
+        ty += wt[1, 2, j] * S[c, 1]
+        sx32, sy32 = np.float32(sx), np.float32(sy)
+        tx32, ty32 = np.float32(tx), np.float32(ty)
+        for p in range(starts[j], starts[j + 1]):
+            k = kk[p]
+            maps[p, 0] = np.float32(tx32 * k) + sx32
+            maps[p, 1] = np.float32(ty32 * k) + sy32
+
+
+@njit(**_FAST)
+def _residual_dot(rem, A0, R, e0, dc):
+    """``e0 = rem[:n_pix] - A0`` and ``dc = R e0`` (float32 lanes, float64 result)."""
+    n = A0.shape[0]
+    for p in range(n):
+        e0[p] = rem[p] - A0[p]
+    for i in range(R.shape[0]):
+        acc = np.float32(0.0)
+        for p in range(n):
+            acc += R[i, p] * e0[p]
+        dc[i] = acc
+
+
+@njit(**_EXACT)
+def _compose(caug, TTB, dc, sim2, sim_Gu, shape_Gu, nq):
+    """The composition (N o W) o (N o W)(dc)^-1 and its projection in the reference frame
+    (``AAMFitter._fit_level_fast``, ``FitLevel._composition_tensor``): returns the similarity
+    increment (m1, t1) and writes the new shape coefficients into ``caug[1:]``."""
+    B = 2 * nq * nq
+    ncol = TTB.shape[1]
+    X = np.zeros(ncol)
+    for j in range(caug.shape[0]):
+        cj = caug[j]
+        for q in range(ncol):
+            X[q] += cj * TTB[j, q]
+    z = np.empty(2 * nq)
+    for a in range(2 * nq):
+        acc = 0.0
+        for b in range(nq):
+            acc += X[a * nq + b] * dc[b]
+        z[a] = X[B + a] - acc
+    g = np.zeros(8)
+    for r in range(8):
+        acc = 0.0
+        for a in range(2 * nq):
+            acc += sim2[r, a] * z[a]
+        g[r] = acc
+    m1 = 1.0 + 0j
+    t1 = 0j
+    wr = wi = vr = vi = 0.0
+    for _ in range(4):
+        w = 1.0 / m1
+        wt = w * t1
+        wr, wi, vr, vi = w.real, w.imag, wt.real, wt.imag
+        al = wr * g[0] + wi * g[4] + vr * sim_Gu[0, 0] + vi * sim_Gu[0, 1] + sim_Gu[0, 2]
+        be = wr * g[1] + wi * g[5] + vr * sim_Gu[1, 0] + vi * sim_Gu[1, 1] + sim_Gu[1, 2]
+        tx = wr * g[2] + wi * g[6] + vr * sim_Gu[2, 0] + vi * sim_Gu[2, 1] + sim_Gu[2, 2]
+        ty = wr * g[3] + wi * g[7] + vr * sim_Gu[3, 0] + vi * sim_Gu[3, 1] + sim_Gu[3, 2]
+        t1 += m1 * complex(tx, ty)
+        m1 *= complex(1.0 + al, be)
+        if max(abs(al), abs(be)) < 1e-10 and max(abs(tx), abs(ty)) < 1e-8:
+            break
+    for i in range(caug.shape[0] - 1):
+        caug[1 + i] = (wr * z[4 + i] + wi * z[nq + 4 + i] + vr * shape_Gu[i, 0]
+                       + vi * shape_Gu[i, 1] + shape_Gu[i, 2])
+    return m1, t1
+
+
+@njit(**_EXACT)
+def project_out_step(rem, A0, R, TTB, sim2, sim_Gu, shape_Gu, s0_Qs, caug, m, tz, lim,
+                     S, S_next, e0, vi, wt, starts, kk, maps):
+    """One project-out iteration after the remap (module docstring).
+
+    ``rem`` the samples at ``S``'s maps; writes ``e0``, updates ``caug`` in place, writes the
+    next vertices ``N(s0 + Q_s c)`` into ``S_next`` and, when they are finite, their maps into
+    ``maps``. ``lim`` (k,) the clamp, or empty. Returns (m, tz, move): the new similarity
+    and the largest vertex move (inf when a vertex is not finite)."""
+    nq = R.shape[0]
+    dc = np.empty(nq)
+    _residual_dot(rem, A0, R, e0, dc)
+    m1, t1 = _compose(caug, TTB, dc, sim2, sim_Gu, shape_Gu, nq)
+    tz = tz + m * t1
+    m = m * m1
+    k = caug.shape[0] - 1
+    if lim.shape[0] == k:
+        for i in range(k):
+            caug[1 + i] = min(max(caug[1 + i], -lim[i]), lim[i])
+    move = 0.0
+    nk = caug.shape[0]
+    for v in range(S.shape[0]):
+        zx = 0.0
+        zy = 0.0
+        for j in range(nk):
+            zx += s0_Qs[2 * v, j] * caug[j]
+            zy += s0_Qs[2 * v + 1, j] * caug[j]
+        z = complex(zx, zy) * m + tz
+        S_next[v, 0] = z.real
+        S_next[v, 1] = z.imag
+        dx, dy = abs(z.real - S[v, 0]), abs(z.imag - S[v, 1])
+        if not (dx < np.inf and dy < np.inf):
+            move = np.inf
+        elif move < np.inf:
+            move = max(move, dx, dy)
+    if move < np.inf:
+        positions(vi, wt, S_next, starts, kk, maps)
+    return m, tz, move
+
+
+@njit(**_FAST)
+def simultaneous_terms(e0, A, G0, G, J_T, lam, K2, ij_flat, ab_full, L):
+    """The simultaneous / alternating iteration's terms after the warp, for grey models with
+    the packed quadratic forms (``FitLevel.K2`` not None).
+
+    ``e0`` (n_pix,) float32 error image, ``A`` (m, n_pix), ``G0`` (n_pix, 2) and ``G``
+    (m, n_pix, 2) float32 gradients of A0 and of the A_i, ``J_T`` (nq, 2 n_pix), ``lam``
+    (m,) float64 the template's appearance parameters, ``K2`` (pairs, entries), ``ij_flat``,
+    ``ab_full`` and ``L`` (m + 1, m nq) as in ``FitLevel``. Returns ``(A e0 (m,), |e0|^2,
+    SD^T e0 (nq,), H (nq, nq), Cm (m, nq))`` float64, ``SD`` the steepest-descent images of
+    the template ``A0 + sum lam_i A_i``."""
+    m, n = A.shape
+    nq = J_T.shape[0]
+    lam_best = np.empty(m)
+    for i in range(m):
+        acc = np.float32(0.0)
+        for p in range(n):
+            acc += A[i, p] * e0[p]
+        lam_best[i] = acc
+    ee = np.float32(0.0)
+    for p in range(n):
+        ee += e0[p] * e0[p]
+    ge = np.empty(2 * n, np.float32)        # (G0 + sum_i lam_i G_i) e0, x and y per pixel
+    for q in range(2 * n):
+        ge[q] = G0.flat[q]
+    Gf = G.reshape(m, 2 * n)
+    for i in range(m):
+        li = np.float32(lam[i])
+        for q in range(2 * n):
+            ge[q] += li * Gf[i, q]
+    for p in range(n):
+        ge[2 * p] *= e0[p]
+        ge[2 * p + 1] *= e0[p]
+    sd_e0 = np.empty(nq)
+    for a in range(nq):
+        acc = np.float32(0.0)
+        for q in range(2 * n):
+            acc += J_T[a, q] * ge[q]
+        sd_e0[a] = acc
+    lt = np.empty(m + 1, np.float32)        # H = sum_{i<=j} lt_i lt_j K_ij, Cm = sum lt_i L_i
+    lt[0] = 1.0
+    for i in range(m):
+        lt[i + 1] = np.float32(lam[i])
+    npair, nab = K2.shape
+    upper = np.zeros(nab, np.float32)
+    for s in range(npair):
+        f = ij_flat[s]
+        wgt = lt[f // (m + 1)] * lt[f % (m + 1)]
+        for t in range(nab):
+            upper[t] += wgt * K2[s, t]
+    H = np.empty((nq, nq))
+    for a in range(nq):
+        for b in range(nq):
+            H[a, b] = upper[ab_full[a, b]]
+    Cf = np.zeros(m * nq, np.float32)
+    for i in range(m + 1):
+        li = lt[i]
+        for t in range(m * nq):
+            Cf[t] += li * L[i, t]
+    Cm = np.empty((m, nq))
+    for i in range(m):
+        for b in range(nq):
+            Cm[i, b] = Cf[i * nq + b]
+    return lam_best, float(ee), sd_e0, H, Cm
+
+
+@njit(**_EXACT)
+def similarity_to(S, s0c, s0c_norm, s0_mean):
+    """The least-squares similarity ``z -> m z + t`` of the base mesh to ``S`` (n, 2):
+    ``s0c`` (n,) complex the mesh about its centroid ``s0_mean``, ``s0c_norm`` its squared
+    norm (``FitLevel.similarity_to``). Returns (m, t) complex."""
+    n = S.shape[0]
+    re = 0.0
+    im = 0.0
+    sx = 0.0
+    sy = 0.0
+    for v in range(n):
+        a, b = s0c[v].real, s0c[v].imag
+        x, y = S[v, 0], S[v, 1]
+        re += a * x + b * y
+        im += a * y - b * x
+        sx += x
+        sy += y
+    m = complex(re, im) / s0c_norm
+    return m, complex(sx / n, sy / n) - m * s0_mean
+
+
+@njit(**_EXACT)
+def project_vertices(S, P, P_unit, sim_from_c, m, tz):
+    """``AAMFitter._project``: the image vertices S (n, 2) onto ``N(s0 + Q_s c; m, t)`` with
+    the projection ``P`` (nq, 2n) (``Q^T``, or the weighted one with fixed points), ``P_unit``
+    = ``P [1, i, s0]`` (nq, 3), ``sim_from_c`` (4, 4); (m, tz) the similarity to start the
+    passes from. Returns (m, tz, c (k,))."""
+    nq, n2 = P.shape
+    G = np.empty((nq, 5))
+    for a in range(nq):
+        g0 = 0.0
+        g1 = 0.0
+        for v in range(n2 // 2):
+            x, y = S[v, 0], S[v, 1]
+            px, py = P[a, 2 * v], P[a, 2 * v + 1]
+            g0 += px * x + py * y
+            g1 += py * x - px * y            # P (i z): i (x + iy) = -y + ix
+        G[a, 0] = g0
+        G[a, 1] = g1
+        G[a, 2] = -P_unit[a, 0]
+        G[a, 3] = -P_unit[a, 1]
+        G[a, 4] = -P_unit[a, 2]
+    Gs = np.zeros((4, 5))
+    for r in range(4):
+        for col in range(5):
+            acc = 0.0
+            for a in range(4):
+                acc += sim_from_c[r, a] * G[a, col]
+            Gs[r, col] = acc
+    v = np.empty(5)
+    for _ in range(4):
+        w = 1.0 / m
+        wt = w * tz
+        v[0], v[1], v[2], v[3], v[4] = w.real, w.imag, wt.real, wt.imag, 1.0
+        al = be = tx = ty = 0.0
+        for col in range(5):
+            al += Gs[0, col] * v[col]
+            be += Gs[1, col] * v[col]
+            tx += Gs[2, col] * v[col]
+            ty += Gs[3, col] * v[col]
+        tz += m * complex(tx, ty)
+        m *= complex(1.0 + al, be)
+        if max(abs(al), abs(be)) < 1e-10 and max(abs(tx), abs(ty)) < 1e-8:
+            break
+    c = np.empty(nq - 4)
+    for i in range(nq - 4):
+        acc = 0.0
+        for col in range(5):
+            acc += G[4 + i, col] * v[col]
+        c[i] = acc
+    return m, tz, c
+
+
+@njit(**_FAST)
+def residual_rms(rem, A0, A):
+    """RMS of ``e0 = rem[:n_pix] - A0`` after its best fit by the orthonormal rows of ``A``
+    (m, n_pix): ``sqrt((|e0|^2 - |A e0|^2) / n_pix)``."""
+    n = A0.shape[0]
+    e0 = np.empty(n, np.float32)
+    ee = np.float32(0.0)
+    for p in range(n):
+        e0[p] = rem[p] - A0[p]
+        ee += e0[p] * e0[p]
+    ll = 0.0
+    for i in range(A.shape[0]):
+        acc = np.float32(0.0)
+        for p in range(n):
+            acc += A[i, p] * e0[p]
+        ll += np.float64(acc) * np.float64(acc)
+    return np.sqrt(max(np.float64(ee) - ll, 0.0) / n)
