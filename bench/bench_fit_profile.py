@@ -13,13 +13,14 @@ for the tracked frame clips of ``/work/shared/grid-s1`` (GRID corpus, Cooke et a
   4 MB matrix, the rate a bandwidth-bound product runs at), ``call_us`` (one numpy call on a
   tiny array: the floor of any part made of numpy calls).
 * ``profile_iteration_<algorithm>_level<k>``: one iteration at pyramid level k, split into
-  ``warp`` (pixel positions from the shape + bilinear sampling), ``residual`` (minus the mean
-  appearance, its norm), ``projection`` (project-out: the product with ``[R; A]``, the
-  increment and the appearance fit that the reported residual needs; simultaneous: ``A e0``),
-  for the simultaneous algorithm ``template_gradient``, ``sd_times`` (``SD^T e0``),
-  ``hessian`` (from the precomputed quadratic forms) and ``solve``; ``composition`` (the
-  composed warp's projections onto the basis, one product with the precomputed tensor),
-  ``update`` (similarity re-estimation and shape coefficients) and ``checks`` (limits, the new
+  the compiled parts of :mod:`core.fitting.kernels`, each called alone: ``positions`` (the
+  sampling maps from the shape), ``remap`` (``cv2.remap``'s bilinear samples); project-out:
+  ``residual_projection`` (minus the mean appearance, ``R e0``); simultaneous: ``residual``,
+  ``appearance`` (one pass over the appearance rows: ``A e0`` and the template),
+  ``template_terms`` (the template's gradient times ``e0``, ``SD^T e0`` through the vertices,
+  the Hessian and cross terms from the precomputed quadratic forms) and ``solve``; then
+  ``composition_update`` (the composed warp's projections onto the basis, one product with
+  the precomputed tensor, the similarity and the shape coefficients) and ``checks`` (the new
   shape, its largest vertex move). Each part: ``us`` (median), ``bound_us`` = max(flops /
   gflops, bytes / gemv_gbps) for the part's arithmetic at this model's size, ``x_bound``.
   ``iteration_us``: one whole iteration measured as ``(fit(max_iters=K) - fit(max_iters=0)) /
@@ -97,79 +98,69 @@ def _load() -> float:
 
 def iteration_parts(mach, fitter, k: int, img, S) -> dict:
     """Time each part of one iteration of ``fitter`` at level ``k`` (level image ``img``, level
-    shape ``S``), the same statements as ``AAMFitter._fit_level_fast``."""
+    shape ``S``): the compiled parts of ``AAMFitter._project_out_compiled`` /
+    ``_simultaneous_compiled`` (:mod:`core.fitting.kernels`) called one by one."""
+    from core.fitting import kernels as K
+
     lev = fitter.levels[k]
+    sm = lev.sampler
     n_pix, nq, m, n = lev.n_pixels, lev.n_params, lev.n_appearance, lev.n_points
-    kk = lev.n_shape
-    sample, A0 = lev.sampler.sample, lev.A0
-    e0 = sample(img, S) - A0
+    kk, runs = lev.n_shape, sm.n_runs
+    S = np.ascontiguousarray(S, dtype=np.float64)
+    maps = sm.maps(S)
+    rem = sm.remap(img, maps)
     out = {}
-    out["warp"] = _part(mach, 1e6 * _med(lambda: sample(img, S)),
-                        n_pix * (8 + 12), n_pix * (8 + 4 + 16) + lev.sampler.n_runs * 64)
-    def resid():
-        e = e0.copy()
-        e -= A0
-        return float(np.dot(e, e))
-    out["residual"] = _part(mach, 1e6 * _med(resid), 3 * n_pix, 3 * 4 * n_pix)
+    out["positions"] = _part(mach, 1e6 * _med(
+        lambda: K.positions(sm.vi, sm.wt, S, sm.starts, sm.k, maps)),
+        4 * n_pix + 24 * runs, 12 * n_pix + 72 * runs)
+    out["remap"] = _part(mach, 1e6 * _med(lambda: sm.remap(img, maps)), 9 * n_pix,
+                         28 * n_pix)
     po = fitter.algorithm == "project-out"
-    P = lev.R if po else lev.A
-    out["projection"] = _part(mach, 1e6 * _med(lambda: P @ e0), 2 * P.size, 4 * P.size)
-    if po:       # the per-iteration residual, computed only when FitResult.errors is read
+    dc = np.empty(nq)
+    e0 = np.empty(n_pix, np.float32)
+    if po:
+        out["residual_projection"] = _part(mach, 1e6 * _med(
+            lambda: K._residual_dot(rem, lev.A0, lev.R, e0, dc)),
+            2 * lev.R.size + n_pix, 4 * lev.R.size + 12 * n_pix)
         E = np.stack([e0] * 8)
         extra = {"deferred_residual_us_per_iteration": round(1e6 * _med(
             lambda: E @ lev.A.T, 100) / 8, 2)}
     else:
         extra = {}
-    lam = (lev.A @ e0).astype(np.float64)
-    if not po:
-        g = lev.template_gradient(lam)
-        H, Cm = lev.hessian_terms(lam, g)
-        out["template_gradient"] = _part(mach, 1e6 * _med(lambda: lev.template_gradient(lam)),
-                                         2 * lev.G_flat.size, 4 * lev.G_flat.size)
-        out["sd_times"] = _part(mach, 1e6 * _med(lambda: lev.sd_times(g, e0)),
-                                2 * lev.J_T.size + 2 * n_pix, 4 * lev.J_T.size + 12 * n_pix)
+        e0, ee = K._residual(rem, lev.A0)
+        out["residual"] = _part(mach, 1e6 * _med(lambda: K._residual(rem, lev.A0)),
+                                3 * n_pix, 12 * n_pix)
+        lam = (lev.A @ e0).astype(np.float64)
+        out["appearance"] = _part(mach, 1e6 * _med(
+            lambda: K._appearance_pass(e0, lev.A, lam, True)), 4 * lev.A.size,
+            4 * lev.A.size + 8 * n_pix)
+        lb, T = K._appearance_pass(e0, lev.A, lam, True)
+        ij = np.ascontiguousarray(lev._ij_flat, dtype=np.int64)
+        ab = np.ascontiguousarray(lev._ab_full, dtype=np.int64)
+        G0f = lev.G0.reshape(-1)
+
+        def terms():
+            return K.template_terms(e0, T, G0f, lev.grad_nb, lev.grad_coef, sm.starts, sm.vi,
+                                    lev.warp.bary, lev.Q, lam, lev.K2, ij, ab, lev.L)
+        sd, H, Cm = terms()
         sz = lev.K2.size + lev.L.size
-        out["hessian"] = _part(mach, 1e6 * _med(lambda: lev.hessian_terms(lam, g)), 2 * sz,
-                               4 * sz)
+        out["template_terms"] = _part(mach, 1e6 * _med(terms),
+                                      20 * n_pix + 2 * sz + 2 * lev.Q.size,
+                                      68 * n_pix + 4 * sz + 8 * lev.Q.size)
         out["solve"] = _part(mach, 1e6 * _med(
-            lambda: np.linalg.solve(H - Cm.T @ Cm, Cm.T @ lam)),
+            lambda: np.linalg.solve(H - Cm.T @ Cm, sd - Cm.T @ lam)),
             2 * m * nq * nq + nq ** 3 / 1.5, 8 * (nq * nq + m * nq))
-    dc = np.full(nq, 1e-3)
+        dc = np.linalg.solve(H - Cm.T @ Cm, sd - Cm.T @ lam)
     caug = np.r_[1.0, np.zeros(kk)]
     B = 2 * nq * nq
-
-    def composition():
-        X = caug @ lev.TTB
-        return X[B:] - X[:B].reshape(2 * nq, nq) @ dc
-    z = composition()
-    out["composition"] = _part(mach, 1e6 * _med(composition), 2 * lev.TTB.size + 2 * B,
-                               8 * lev.TTB.size)
-    Zc = np.empty((5, kk))
-    Zc[2:] = lev.shape_Gu.T
-    sim2 = lev.sim2
-    c = np.zeros(kk)
-
-    def update():
-        a = (sim2 @ z).tolist()
-        m1, t1 = 1.0 + 0j, 0j
-        for _ in range(2):
-            w = 1.0 / m1
-            wt = w * t1
-            t1 += m1 * complex(a[2] * w.real, a[3] * w.imag + wt.real * 0)
-            m1 *= complex(1.0 + a[0] * 1e-3, a[1] * 1e-3)
-        Zc[:2] = z.reshape(2, nq)[:, 4:]
-        np.dot(np.array((1.0, 0.0, 0.0, 0.0, 1.0)), Zc, out=c)
-    out["update"] = _part(mach, 1e6 * _med(update), 2 * sim2.size + 10 * kk + 100,
-                          8 * (sim2.size + 5 * kk))
-    lim = 3 * lev.shape_sd
-
-    def checks():
-        np.minimum(np.maximum(c, -lim, out=c), lim, out=c)
-        S_next = ((lev.s0_Qs @ caug).view(np.complex128) * (1 + 0j) + 0j).view(
-            np.float64).reshape(-1, 2)
-        return float(np.abs(S_next - S).max())
-    out["checks"] = _part(mach, 1e6 * _med(checks), 2 * lev.s0_Qs.size + 6 * n,
-                          8 * lev.s0_Qs.size)
+    out["composition_update"] = _part(mach, 1e6 * _med(
+        lambda: K._compose(caug.copy(), lev.TTB, dc, lev.sim2, lev.sim_Gu, lev.shape_Gu, nq)),
+        2 * lev.TTB.size + 2 * B + 2 * lev.sim2.size + 10 * kk + 100,
+        8 * (lev.TTB.size + lev.sim2.size))
+    S_next = np.empty_like(S)
+    out["checks"] = _part(mach, 1e6 * _med(
+        lambda: K._next_vertices(lev.s0_Qs, caug, 1 + 0j, 0j, S, S_next)),
+        2 * lev.s0_Qs.size + 6 * n, 8 * lev.s0_Qs.size)
     total = sum(p["us"] for p in out.values())
     bound = sum(p["bound_us"] for p in out.values())
     return {"parts": out, **extra, "sum_of_parts_us": round(total, 1),

@@ -159,6 +159,26 @@ class WarpSampler:
         return self.remap(img, self.maps(S))[: self.n_pixels]
 
 
+def _gradient_stencil(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_gradient` of an image extended outside ``mask`` (h, w) by its nearest mask
+    pixel (:func:`extend_outside`), at the mask pixels, as a stencil on the mask pixels'
+    values: ``nb`` (n_pix, 4) int64 mask-pixel indices of the right, left, lower and upper
+    neighbours' values and ``coef`` (n_pix, 2) float32, so that ``gx = (v[nb0] - v[nb1])
+    coef0`` and ``gy = (v[nb2] - v[nb3]) coef1`` (``np.gradient``: central differences, one
+    sided at the image border)."""
+    h, w = mask.shape
+    _, (iy, ix) = distance_transform_edt(~mask, return_indices=True)
+    index = np.full(mask.shape, -1, np.int64)
+    index[mask] = np.arange(int(mask.sum()))
+    near = index[iy, ix]
+    ys, xs = np.nonzero(mask)
+    nb = np.stack([near[ys, np.minimum(xs + 1, w - 1)], near[ys, np.maximum(xs - 1, 0)],
+                   near[np.minimum(ys + 1, h - 1), xs], near[np.maximum(ys - 1, 0), xs]], 1)
+    coef = np.stack([np.where((xs == 0) | (xs == w - 1), 1.0, 0.5),
+                     np.where((ys == 0) | (ys == h - 1), 1.0, 0.5)], 1).astype(np.float32)
+    return np.ascontiguousarray(nb), np.ascontiguousarray(coef)
+
+
 def _rot90(v: np.ndarray) -> np.ndarray:
     """i * z of flattened interleaved (x1, y1, ...) vectors (rows of ``v``'s last axis)."""
     out = np.empty_like(v)
@@ -298,6 +318,7 @@ class FitLevel:
         self.G0 = np.ascontiguousarray(G0, dtype=np.float32)
         self.G = np.ascontiguousarray(G, dtype=np.float32)
         self.G_flat = self.G.reshape(m, self.n_pixels * C * 2)
+        self.grad_nb, self.grad_coef = _gradient_stencil(mask)
         self.R = self.RA = None
         self.K2 = self.L = None
         if n_feat * (m + 1) * nq <= _MAX_K_ELEMENTS:

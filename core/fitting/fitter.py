@@ -546,6 +546,9 @@ class AAMFitter:
         if po:
             return self._project_out_compiled(lev, img, S, caug, m, tz, lim, cap, eps,
                                               scale0, errors)
+        if lev.K2 is not None and lev.n_appearance:
+            return self._simultaneous_compiled(lev, img, S, caug, m, tz, lim, cap, eps,
+                                               scale0, errors, algo == "alternating")
         Zc = np.empty((5, len(c)))           # c = (Re w, Im w, Re wt, Im wt, 1) @ Zc
         Zc[2:] = lev.shape_Gu.T
         (u00, u01, u02), (u10, u11, u12), (u20, u21, u22), (u30, u31, u32) = \
@@ -639,6 +642,46 @@ class AAMFitter:
             m, tz, move = step(remap(img, maps), A0, R, TTB, sim2, sim_Gu, shape_Gu, s0_Qs,
                                caug, m, tz, lim, S, S_next, e0, vi, wt, starts, kk, maps)
             errors.append_pending(A, e0)
+            if not move < np.inf or not lo < abs(m) < hi:
+                return (_mat(m), _vec(tz), c.copy(), S), it, False, True
+            S, S_next = S_next, S
+            if move < eps:
+                return (_mat(m), _vec(tz), c.copy(), S, maps), it, True, False
+            if _PREDICT is not None and prev_move > 0.0:
+                r = move / prev_move
+                if r < _PREDICT and move * r / (1.0 - r) < eps:
+                    return (_mat(m), _vec(tz), c.copy(), S, maps), it, True, False
+            prev_move = move
+        return (_mat(m), _vec(tz), c.copy(), S, maps), cap, False, False
+
+    @staticmethod
+    def _simultaneous_compiled(lev: FitLevel, img: np.ndarray, S: np.ndarray,
+                               caug: np.ndarray, m: complex, tz: complex, lim, cap: int,
+                               eps: float, scale0: float, errors: FitErrors,
+                               alternating: bool):
+        """The simultaneous / alternating iterations of :meth:`_fit_level_fast` as two calls
+        each (:func:`core.fitting.kernels.simultaneous_step`); as
+        :meth:`_project_out_compiled`."""
+        sm = lev.sampler
+        step, remap = _kernels().simultaneous_step, sm.remap
+        args = (lev.A0, lev.A, lev.G0.reshape(-1), lev.grad_nb, lev.grad_coef, lev.warp.bary,
+                lev.Q, lev.K2, np.ascontiguousarray(lev._ij_flat, dtype=np.int64),
+                np.ascontiguousarray(lev._ab_full, dtype=np.int64), lev.L)
+        geo = (lev.TTB, lev.sim2, lev.sim_Gu, lev.shape_Gu, lev.s0_Qs)
+        vi, wt, starts, kk = sm.vi, sm.wt, sm.starts, sm.k
+        lim = _NO_LIMIT if lim is None else np.ascontiguousarray(lim, dtype=np.float64)
+        S = np.ascontiguousarray(S, dtype=np.float64)
+        S_next = np.empty_like(S)
+        maps = sm.maps(S)
+        lam = np.zeros(lev.n_appearance)
+        c = caug[1:]
+        lo, hi = 0.2 * scale0, 5.0 * scale0
+        prev_move = 0.0
+        for it in range(1, cap + 1):
+            mode = 2 if alternating else (0 if it == 1 else 1)
+            m, tz, move, err = step(remap(img, maps), *args, lam, mode, *geo, caug, m, tz, lim,
+                                    S, S_next, vi, wt, starts, kk, maps)
+            errors.append(err)
             if not move < np.inf or not lo < abs(m) < hi:
                 return (_mat(m), _vec(tz), c.copy(), S), it, False, True
             S, S_next = S_next, S

@@ -13,9 +13,10 @@ dispatch, more than its arithmetic on a 9,400-pixel model. Here an iteration is 
   ``AAMFitter._fit_level_fast``: ``e0 = I(W) - A0``, ``dc = R e0``, the composition and
   projection in the reference frame from ``TTB``, the similarity as complex scalars, the +-3
   sd clamp, the next vertices, their largest move, and the next iteration's maps.
-* :func:`simultaneous_terms` -- the per-iteration algebra of the simultaneous / alternating
-  algorithms after the warp: ``A e0``, ``|e0|^2``, the template gradient times ``e0``, ``SD^T
-  e0`` and the Hessian terms from the packed quadratic forms, without temporaries.
+* :func:`simultaneous_step` -- the same for the simultaneous / alternating algorithms: ``A
+  e0``, ``|e0|^2``, the template gradient times ``e0``, ``SD^T e0`` and the Hessian terms
+  from the packed quadratic forms (:func:`template_terms`) without temporaries, the Schur
+  complement's solve, the appearance update.
 
 Products over pixels are reductions compiled with ``fastmath`` (reassociated, vectorised):
 equal to BLAS's to float32 rounding, as BLAS's own results are between builds and CPUs.
@@ -30,8 +31,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["positions", "project_out_step", "simultaneous_terms", "similarity_to",
-           "project_vertices", "residual_rms"]
+__all__ = ["positions", "project_out_step", "simultaneous_step", "template_terms",
+           "similarity_to", "project_vertices", "residual_rms"]
 
 _EXACT = dict(cache=True, nogil=True, error_model="numpy", boundscheck=False)
 _FAST = dict(_EXACT, fastmath=True)
@@ -127,6 +128,29 @@ def _compose(caug, TTB, dc, sim2, sim_Gu, shape_Gu, nq):
 
 
 @njit(**_EXACT)
+def _next_vertices(s0_Qs, caug, m, tz, S, S_next):
+    """``S_next = N(s0 + Q_s c)`` (n, 2) and the largest coordinate move from ``S`` (inf when
+    a vertex is not finite)."""
+    move = 0.0
+    nk = caug.shape[0]
+    for v in range(S.shape[0]):
+        zx = 0.0
+        zy = 0.0
+        for j in range(nk):
+            zx += s0_Qs[2 * v, j] * caug[j]
+            zy += s0_Qs[2 * v + 1, j] * caug[j]
+        z = complex(zx, zy) * m + tz
+        S_next[v, 0] = z.real
+        S_next[v, 1] = z.imag
+        dx, dy = abs(z.real - S[v, 0]), abs(z.imag - S[v, 1])
+        if not (dx < np.inf and dy < np.inf):
+            move = np.inf
+        elif move < np.inf:
+            move = max(move, dx, dy)
+    return move
+
+
+@njit(**_EXACT)
 def project_out_step(rem, A0, R, TTB, sim2, sim_Gu, shape_Gu, s0_Qs, caug, m, tz, lim,
                      S, S_next, e0, vi, wt, starts, kk, maps):
     """One project-out iteration after the remap (module docstring).
@@ -145,66 +169,86 @@ def project_out_step(rem, A0, R, TTB, sim2, sim_Gu, shape_Gu, s0_Qs, caug, m, tz
     if lim.shape[0] == k:
         for i in range(k):
             caug[1 + i] = min(max(caug[1 + i], -lim[i]), lim[i])
-    move = 0.0
-    nk = caug.shape[0]
-    for v in range(S.shape[0]):
-        zx = 0.0
-        zy = 0.0
-        for j in range(nk):
-            zx += s0_Qs[2 * v, j] * caug[j]
-            zy += s0_Qs[2 * v + 1, j] * caug[j]
-        z = complex(zx, zy) * m + tz
-        S_next[v, 0] = z.real
-        S_next[v, 1] = z.imag
-        dx, dy = abs(z.real - S[v, 0]), abs(z.imag - S[v, 1])
-        if not (dx < np.inf and dy < np.inf):
-            move = np.inf
-        elif move < np.inf:
-            move = max(move, dx, dy)
+    move = _next_vertices(s0_Qs, caug, m, tz, S, S_next)
     if move < np.inf:
         positions(vi, wt, S_next, starts, kk, maps)
     return m, tz, move
 
 
 @njit(**_FAST)
-def simultaneous_terms(e0, A, G0, G, J_T, lam, K2, ij_flat, ab_full, L):
-    """The simultaneous / alternating iteration's terms after the warp, for grey models with
-    the packed quadratic forms (``FitLevel.K2`` not None).
-
-    ``e0`` (n_pix,) float32 error image, ``A`` (m, n_pix), ``G0`` (n_pix, 2) and ``G``
-    (m, n_pix, 2) float32 gradients of A0 and of the A_i, ``J_T`` (nq, 2 n_pix), ``lam``
-    (m,) float64 the template's appearance parameters, ``K2`` (pairs, entries), ``ij_flat``,
-    ``ab_full`` and ``L`` (m + 1, m nq) as in ``FitLevel``. Returns ``(A e0 (m,), |e0|^2,
-    SD^T e0 (nq,), H (nq, nq), Cm (m, nq))`` float64, ``SD`` the steepest-descent images of
-    the template ``A0 + sum lam_i A_i``."""
+def _appearance_pass(e0, A, lam, fused):
+    """One pass over the appearance rows ``A`` (m, n_pix): ``A e0`` (m,) float64 and the
+    template's variable part ``T = sum_i lam_i A_i`` (n_pix,) float32 for ``lam`` (m,); with
+    ``fused`` False, ``lam`` is first set to ``A e0`` (a second pass)."""
     m, n = A.shape
-    nq = J_T.shape[0]
     lam_best = np.empty(m)
+    T = np.zeros(n, np.float32)
+    if fused:
+        for i in range(m):
+            li = np.float32(lam[i])
+            acc = np.float32(0.0)
+            for p in range(n):
+                acc += A[i, p] * e0[p]
+                T[p] += li * A[i, p]
+            lam_best[i] = acc
+        return lam_best, T
     for i in range(m):
         acc = np.float32(0.0)
         for p in range(n):
             acc += A[i, p] * e0[p]
         lam_best[i] = acc
-    ee = np.float32(0.0)
-    for p in range(n):
-        ee += e0[p] * e0[p]
-    ge = np.empty(2 * n, np.float32)        # (G0 + sum_i lam_i G_i) e0, x and y per pixel
-    for q in range(2 * n):
-        ge[q] = G0.flat[q]
-    Gf = G.reshape(m, 2 * n)
+    lam[:] = lam_best
     for i in range(m):
         li = np.float32(lam[i])
-        for q in range(2 * n):
-            ge[q] += li * Gf[i, q]
-    for p in range(n):
-        ge[2 * p] *= e0[p]
-        ge[2 * p + 1] *= e0[p]
-    sd_e0 = np.empty(nq)
-    for a in range(nq):
-        acc = np.float32(0.0)
-        for q in range(2 * n):
-            acc += J_T[a, q] * ge[q]
-        sd_e0[a] = acc
+        for p in range(n):
+            T[p] += li * A[i, p]
+    return lam_best, T
+
+
+@njit(**_FAST)
+def template_terms(e0, T, G0f, nb, coef, starts, vi, bary, Q, lam, K2, ij_flat, ab_full, L):
+    """The simultaneous / alternating iteration's terms for the template ``A0 + T``, ``T =
+    sum_i lam_i A_i`` (grey models with the packed quadratic forms, ``FitLevel.K2``).
+
+    The template's gradient is ``G0 + grad T``: ``G0f`` (2 n_pix,) the mean's, x and y per
+    pixel, and ``grad T`` by central differences over the reference image extended by the
+    nearest mask pixel (``nb`` (n_pix, 4) mask-pixel indices right, left, below, above;
+    ``coef`` (n_pix, 2) 0.5, or 1 at the image border: ``np.gradient``'s, so it equals
+    ``sum_i lam_i G_i``). ``SD^T e0 = J^T (g e0)`` through the vertices: each run of pixels
+    (``starts``, ``vi`` (3, r)) adds ``bary`` (n_pix, 3) times ``g e0`` to its triangle's
+    vertices, then ``Q^T`` (``Q`` (2n, nq)). Returns ``(SD^T e0 (nq,), H = SD^T SD (nq,
+    nq), Cm = A SD (m, nq))`` float64 (``FitLevel.hessian_terms``)."""
+    n = e0.shape[0]
+    nq = Q.shape[1]
+    h = np.zeros(Q.shape[0])
+    for j in range(vi.shape[1]):
+        p0, p1 = starts[j], min(starts[j + 1], n)
+        if p0 >= p1:
+            continue
+        h0x = h0y = h1x = h1y = h2x = h2y = np.float32(0.0)
+        for p in range(p0, p1):
+            gx = (G0f[2 * p] + (T[nb[p, 0]] - T[nb[p, 1]]) * coef[p, 0]) * e0[p]
+            gy = (G0f[2 * p + 1] + (T[nb[p, 2]] - T[nb[p, 3]]) * coef[p, 1]) * e0[p]
+            b0, b1, b2 = bary[p, 0], bary[p, 1], bary[p, 2]
+            h0x += b0 * gx
+            h0y += b0 * gy
+            h1x += b1 * gx
+            h1y += b1 * gy
+            h2x += b2 * gx
+            h2y += b2 * gy
+        v0, v1, v2 = vi[0, j], vi[1, j], vi[2, j]
+        h[2 * v0] += h0x
+        h[2 * v0 + 1] += h0y
+        h[2 * v1] += h1x
+        h[2 * v1 + 1] += h1y
+        h[2 * v2] += h2x
+        h[2 * v2 + 1] += h2y
+    sd_e0 = np.zeros(nq)
+    for q in range(Q.shape[0]):
+        hq = h[q]
+        for a in range(nq):
+            sd_e0[a] += Q[q, a] * hq
+    m = lam.shape[0]
     lt = np.empty(m + 1, np.float32)        # H = sum_{i<=j} lt_i lt_j K_ij, Cm = sum lt_i L_i
     lt[0] = 1.0
     for i in range(m):
@@ -229,7 +273,56 @@ def simultaneous_terms(e0, A, G0, G, J_T, lam, K2, ij_flat, ab_full, L):
     for i in range(m):
         for b in range(nq):
             Cm[i, b] = Cf[i * nq + b]
-    return lam_best, float(ee), sd_e0, H, Cm
+    return sd_e0, H, Cm
+
+
+@njit(**_FAST)
+def _residual(rem, A0):
+    """``e0 = rem[:n_pix] - A0`` (n_pix,) float32 and ``|e0|^2``."""
+    n = A0.shape[0]
+    e0 = np.empty(n, np.float32)
+    ee = np.float32(0.0)
+    for p in range(n):
+        e0[p] = rem[p] - A0[p]
+        ee += e0[p] * e0[p]
+    return e0, np.float64(ee)
+
+
+@njit(**_EXACT)
+def simultaneous_step(rem, A0, A, G0f, nb, coef, bary, Q, K2, ij_flat, ab_full, L, lam, mode,
+                      TTB, sim2, sim_Gu, shape_Gu, s0_Qs, caug, m, tz, lim, S, S_next, vi, wt,
+                      starts, kk, maps):
+    """One simultaneous (``mode`` 1) or alternating (``mode`` 2) iteration after the remap
+    (``AAMFitter._fit_level_fast``); ``mode`` 0: the first simultaneous one (lambda from the
+    residual). ``lam`` (m,) float64 is updated in place, the rest as
+    :func:`project_out_step`. Returns (m, tz, move, rms residual before the step)."""
+    n = A0.shape[0]
+    nq = Q.shape[1]
+    e0, ee = _residual(rem, A0)
+    # the template is the best fit (first simultaneous iteration, alternating) or lam
+    lam_best, T = _appearance_pass(e0, A, lam, mode == 1)
+    sd_e0, H, Cm = template_terms(e0, T, G0f, nb, coef, starts, vi, bary, Q, lam, K2,
+                                  ij_flat, ab_full, L)
+    ll = 0.0
+    for i in range(lam_best.shape[0]):
+        ll += lam_best[i] * lam_best[i]
+    err = np.sqrt(max(ee - ll, 0.0) / n)
+    if mode == 2:
+        dc = np.linalg.solve(H, sd_e0 - Cm.T @ lam)
+    else:
+        dc = np.linalg.solve(H - Cm.T @ Cm, sd_e0 - Cm.T @ lam_best)
+        lam += (lam_best - lam) - Cm @ dc
+    m1, t1 = _compose(caug, TTB, dc, sim2, sim_Gu, shape_Gu, nq)
+    tz = tz + m * t1
+    m = m * m1
+    k = caug.shape[0] - 1
+    if lim.shape[0] == k:
+        for i in range(k):
+            caug[1 + i] = min(max(caug[1 + i], -lim[i]), lim[i])
+    move = _next_vertices(s0_Qs, caug, m, tz, S, S_next)
+    if move < np.inf:
+        positions(vi, wt, S_next, starts, kk, maps)
+    return m, tz, move, err
 
 
 @njit(**_EXACT)
