@@ -75,3 +75,19 @@ def test_project_vertices_and_similarity_equal_least_squares(fit_data):
     resid = (zS - back) / m2
     assert np.abs(lev.Q_shape.T @ resid.view(np.float64)).max() < 1e-6 * np.abs(resid).max() \
         * len(resid) + 1e-9
+
+
+def test_appearance_sample_is_the_models_exactly(fit_data):
+    model, imgs, gts = fit_data
+    f = AAMFitter(model)
+    for img, gt in zip(imgs, gts):
+        assert img.dtype == np.uint8 and img.ndim == 3
+        r = f.fit(img, gt)
+        np.testing.assert_array_equal(f._appearance_sample(img, r.landmarks),
+                                      model.appearance.sample(img, r.landmarks))
+        # beside the border of the image too (samples outside it are 0, as to_base's)
+        off = r.landmarks - r.landmarks.min(axis=0) - 3.0
+        np.testing.assert_array_equal(f._appearance_sample(img, off),
+                                      model.appearance.sample(img, off))
+        np.testing.assert_allclose(r.q, model.appearance.project(img, r.landmarks),
+                                   rtol=1e-4, atol=1e-5)

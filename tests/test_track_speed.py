@@ -178,3 +178,30 @@ def test_a_lost_frame_fits_each_start_once_and_ends_as_before(grid_model, monkey
         assert np.array_equal(v, old.arrays()[k], equal_nan=True), k
     assert n_new["_boxes"] == n_old["_boxes"] - 1 == len(frames)
     assert n_new["_fit"] < n_old["_fit"], (n_new, n_old)
+
+
+def test_the_velocity_start_computes_the_flow_only_for_frames_it_misses(grid_model):
+    """With ``velocity_start`` (the default) a clean clip is fitted from the previous
+    landmarks moved by their last step; the flow is computed only where that fit fails a
+    check, and the track ends where the flow's start takes it: the same frames flagged and
+    the landmarks within a fraction of a pixel (the fitter stops at 0.05 px moves)."""
+    from core.tracking import CHECKS, FAILED, Tracker, TrackSettings
+    with VideoReader(VIDEOS / "lbid2n.mpg") as r:
+        frames = [r.frame(i) for i in range(20, 50)]
+
+    def run(velocity: bool):
+        tracker = Tracker(grid_model, TrackSettings(velocity_start=velocity))
+        calls: dict = {}
+        _count_calls(tracker, "_flow", calls)
+        return tracker.track(iter(frames), 0, len(frames), initial=None,
+                             fallback=None), calls.get("_flow", 0)
+
+    vel, n_vel = run(True)
+    flow, n_flow = run(False)
+    bad_vel = (vel.flags & (CHECKS | FAILED)) > 0
+    bad_flow = (flow.flags & (CHECKS | FAILED)) > 0
+    assert n_flow == len(frames) - 1 - int(bad_flow[:-1].sum())
+    assert n_vel <= int(bad_vel.sum()) < n_flow
+    assert bad_vel.sum() <= bad_flow.sum()
+    d = np.linalg.norm(vel.landmarks - flow.landmarks, axis=2)
+    assert np.median(d) < 0.2 and d.mean() < 0.5, (np.median(d), d.mean())

@@ -448,9 +448,26 @@ class AAMFitter:
                          level_iters=level_iters, _q_from=q_from)
 
     def _appearance_q(self, image: np.ndarray, landmarks: np.ndarray) -> np.ndarray:
-        a = self.model.appearance.sample(image, landmarks)
+        """``model.appearance.project(image, landmarks)`` (float32, one GEMV)."""
+        a = self._appearance_sample(image, landmarks)
         with single_threaded_blas():
             return mv(self._app_components, a - self._app_mean).astype(float)
+
+    def _appearance_sample(self, image: np.ndarray, landmarks: np.ndarray) -> np.ndarray:
+        """``model.appearance.sample(image, landmarks)``; for a (H, W, 3) uint8 image taken
+        with the finest level's precomputed maps (the same warp, positions and ``cv2.remap``,
+        so the same values, without ``to_base``'s position arithmetic in NumPy)."""
+        img = np.asarray(image)
+        lev = self.levels[0]
+        if img.dtype != np.uint8 or img.ndim != 3 or img.shape[2] != 3 \
+                or lev.warp is not self.model.appearance.warp:
+            return self.model.appearance.sample(image, landmarks)
+        sm = lev.sampler
+        vals = cv2.remap(np.ascontiguousarray(img), sm.maps(landmarks).reshape(*sm.layout, 2),
+                         None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                         borderValue=(0.0,) * 4)
+        vals = vals.reshape(-1, 3)[: sm.n_pixels].astype(np.float32)
+        return vals.reshape(-1) * np.float32(1.0 / 255.0)
 
     @classmethod
     def _final_error(cls, lev: FitLevel, img: np.ndarray, S: np.ndarray,

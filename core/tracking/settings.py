@@ -29,7 +29,10 @@ MIN_SHAPE_MODES = 5
 class TrackSettings:
     """How to track. Fitter: ``algorithm``, ``n_levels``, ``max_iters``, ``eps`` (see
     :class:`core.fitting.AAMFitter`). ``optical_flow``: move the previous landmarks by LK flow
-    (``flow_window`` px, ``flow_levels`` pyramid levels) before fitting. ``reinit``:
+    (``flow_window`` px, ``flow_levels`` pyramid levels) before fitting; with
+    ``velocity_start``, a frame is fitted first from the previous landmarks moved by their
+    last step and the flow's start is computed only when that fit fails a check
+    (:mod:`core.tracking.tracker`). ``reinit``:
     re-initialise failed frames. Thresholds: None = learned (module docstring).
     ``chunk_frames``: batch unit, a task of a worker (:mod:`core.tracking.batch`);
     ``store_frames``: storage and resume unit, a task's chunks stored one by one, each
@@ -47,6 +50,7 @@ class TrackSettings:
     max_iters: int = 10
     eps: float = 0.05
     optical_flow: bool = True
+    velocity_start: bool = True
     flow_window: int = 21
     flow_levels: int = 3
     reinit: bool = True

@@ -15,13 +15,15 @@ Per frame (:meth:`Tracker.track`)
   frame's Haar face box (:mod:`core.tracking.redetect`) and from ``fallback``
   (:mod:`core.tracking.batch`: the mean shape at the mean pose of the annotated frames of the
   talker's other media), and the better fit is kept (REDETECTED when it is the face box's).
-* **Velocity start** (``Tracker.velocity_first``, off by default): the flow is the largest
-  part of a tracked frame once fitting is fast (``bench.bench_fit_profile``); with it on, a
-  frame is fitted first from the previous shape moved by half its last step and the flow's
-  start is computed only when that fit fails a check. On the 20 GRID reference clips it tracks
-  1.3-1.45x faster per clip with the same frames flagged (29), the same 95th percentile
-  (2.764 against 2.766 px) and lips (1.166 px), but a mean of 0.975 against 0.974 px, so it
-  is not the default.
+* **Velocity start** (``TrackSettings.velocity_start``, on by default; issue #23): the flow
+  was the largest part of a tracked frame once fitting was fast (``bench.bench_fit_profile``),
+  so a frame is fitted first from the previous landmarks moved by their last step (constant
+  velocity, ``Tracker.velocity_gain`` 1) and the flow's start is computed only when that fit
+  fails a check (then the better of the two fits is kept). On the 20 GRID reference clips
+  (``bench.bench_track_real``'s model and thresholds) the 40 reference frames end 0.972 px
+  (mean) / 2.753 px (95th percentile) / 1.164 px (lips) from the hand points against the
+  flow's 0.972 / 2.759 / 1.164, with the same 29 frames flagged, at 626 against 344 frames/s
+  per clip; half the last step (0.5) or none (0) gave 0.974 px.
 * **Shape modes fitted**: the leading modes explaining ``TrackSettings.shape_variance`` (0.9)
   of the model's shape variance, at least ``MIN_SHAPE_MODES`` (None: all). Measured on the 40
   GRID reference frames (``bench.bench_track_real``, a model of 80 dlib frames, 21 modes):
@@ -269,9 +271,9 @@ class Tracker:
         self._retry: AAMFitter | None = retry_fitter
         #: fit each frame first from the previous shape moved by ``velocity_gain`` times its
         #: last step, computing the optical flow's start only when that fit fails a check
-        #: (off by default; module docstring)
-        self.velocity_first = False
-        self.velocity_gain = 0.5
+        #: (``TrackSettings.velocity_start``; module docstring)
+        self.velocity_first = self.settings.velocity_start
+        self.velocity_gain = 1.0
         r = self.settings.retry_algorithm
         self._retry_wanted = bool(r) and r != self.fitter.algorithm
 
