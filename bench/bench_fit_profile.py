@@ -31,11 +31,15 @@ for the tracked frame clips of ``/work/shared/grid-s1`` (GRID corpus, Cooke et a
   pyramid, start projection; final residual; the RGB appearance parameters ``q``).
 * ``profile_tracked_frame``: one tracked frame of a GRID clip, split into ``decode``
   (``VideoReader.frame``, sequential), ``grey`` (for the flow), ``flow`` (forward-backward
-  Lucas-Kanade), ``fit`` (the tracker's fit from the flow's start: ``fit_no_worse``),
+  Lucas-Kanade, times ``flow_share``, the share of frames whose velocity start failed a check
+  when the clip was tracked; ``flow_every_frame_ms`` the flow itself), ``fit`` (the
+  tracker's fit from the velocity start, ``fit_no_worse``; ``fit_from_flow_ms`` from the
+  flow's),
   ``checks`` (residual, Mahalanobis, jump), ``q``, ``store_writes`` (one 75-frame chunk's
   ``set_many_landmarks`` + ``add_track``, per frame) and ``inter_process`` (pickling the task
   and its summary, per frame: frames are decoded in the worker, never sent), today's fit
-  beside the new one; decoding on one thread, as tracking workers do. Beside them, not in the
+  beside the new one (today's frame: the flow on every frame and its fit from the flow's
+  start); decoding on one thread, as tracking workers do. Beside them, not in the
   frame's total (a clean frame searches no face box), one Haar face-box search of a lost frame:
   ``face_box_every_size`` (how today's tracker searched without a last good shape),
   ``face_box_usual_size`` (now: from the talker's usual face width) and
@@ -296,33 +300,47 @@ def tracked_frame(mach, model) -> None:
             r.frame(i)
             t_dec.append(time.perf_counter() - t0)
         frames = [r.frame(i) for i in range(n)]
+    calls = [0]
+    flow = tracker._flow
+
+    def counted(*a):
+        calls[0] += 1
+        return flow(*a)
+    tracker._flow = counted
     res = tracker.track(frames)
+    tracker._flow = flow
+    flow_share = calls[0] / max(n - 1, 1)     # frames whose velocity start failed a check
     import cv2
     greys = [cv2.cvtColor(f, cv2.COLOR_RGB2GRAY) for f in frames]
     parts = {"decode": float(np.median(t_dec))}
     parts["grey"] = _med(lambda: cv2.cvtColor(frames[5], cv2.COLOR_RGB2GRAY), 200)
-    t_flow, t_fit, t_fit_old, t_chk, t_q = [], [], [], [], []
+    t_flow, t_fit, t_fit_old, t_chk, t_q, t_fit_flow = [], [], [], [], [], []
     for i in range(1, n):
         prev = res.landmarks[i - 1]
         t0 = time.perf_counter()
         begin = tracker._flow(greys[i - 1], greys[i], prev)
         t1 = time.perf_counter()
-        fr = fit_no_worse(tracker.fitter, frames[i], begin)
+        fit_no_worse(tracker.fitter, frames[i], begin)          # from the flow's start
         t2 = time.perf_counter()
-        tracker._assess(fr, prev, True)
+        vel = prev if i < 2 else prev + tracker.velocity_gain * (prev - res.landmarks[i - 2])
+        fr = fit_no_worse(tracker.fitter, frames[i], vel)      # from the velocity start
         t3 = time.perf_counter()
-        fr.q
+        tracker._assess(fr, prev, True)
         t4 = time.perf_counter()
-        fo = old_fnw(old_fitter, frames[i], begin)
+        fr.q
         t5 = time.perf_counter()
+        fo = old_fnw(old_fitter, frames[i], begin)             # today's, from the flow's start
+        t6 = time.perf_counter()
         t_flow.append(t1 - t0)
-        t_fit.append(t2 - t1)
-        t_chk.append(t3 - t2)
-        t_q.append(t4 - t3)
-        t_fit_old.append(t5 - t4)
+        t_fit_flow.append(t2 - t1)
+        t_fit.append(t3 - t2)
+        t_chk.append(t4 - t3)
+        t_q.append(t5 - t4)
+        t_fit_old.append(t6 - t5)
         del fo
-    parts.update(flow=float(np.median(t_flow)), fit=float(np.median(t_fit)),
+    parts.update(flow=flow_share * float(np.median(t_flow)), fit=float(np.median(t_fit)),
                  checks=float(np.median(t_chk)), q=float(np.median(t_q)))
+    flow_all = float(np.median(t_flow))
     # a lost frame's face box (not part of a clean frame): every size, as today's tracker
     # searched without a last good shape, against the talker's usual size and the last shape
     from core.shape.placement import detect_faces
@@ -358,10 +376,14 @@ def tracked_frame(mach, model) -> None:
     parts["inter_process"] = ipc / n
     total = sum(parts.values())
     fit_old = float(np.median(t_fit_old))
-    total_old = total - parts["fit"] - parts["q"] + fit_old      # today: q inside every fit
+    # today: the flow on every frame, q inside every fit
+    total_old = total - parts["flow"] - parts["fit"] - parts["q"] + flow_all + fit_old
     fig = {"name": "profile_tracked_frame", "unit": "ms", "clip": clip.stem, "frames": n,
            **{f"{k}_ms": round(1e3 * v, 3) for k, v in parts.items()},
            "fit_today_ms": round(1e3 * fit_old, 3),
+           "flow_every_frame_ms": round(1e3 * flow_all, 3),
+           "flow_share": round(flow_share, 3),
+           "fit_from_flow_ms": round(1e3 * float(np.median(t_fit_flow)), 3),
            **{f"{k}_ms": round(1e3 * v, 3) for k, v in boxes.items()},
            "frame_ms": round(1e3 * total, 3), "frame_ms_today": round(1e3 * total_old, 3),
            "ratio": round(total_old / total, 2),

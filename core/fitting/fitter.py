@@ -711,6 +711,45 @@ class AAMFitter:
             prev_move = move
         return (_mat(m), _vec(tz), c.copy(), S, maps), cap, False, False
 
+    @staticmethod
+    def _project_out_fixed_compiled(lev: FitLevel, img: np.ndarray, S: np.ndarray, M, t, c,
+                                    fixed, P, P_unit, cap: int, eps: float, scale0: float,
+                                    errors: FitErrors):
+        """The project-out iterations of :meth:`_fit_level_general` with fixed points, as two
+        calls each (:func:`core.fitting.kernels.project_out_fixed_step`)."""
+        sm = lev.sampler
+        step, remap = _kernels().project_out_fixed_step, sm.remap
+        fmask = np.ascontiguousarray(fixed[0], dtype=np.bool_)
+        fpos = np.ascontiguousarray(fixed[1], dtype=np.float64)
+        P = np.ascontiguousarray(P, dtype=np.float64)
+        P_unit = np.ascontiguousarray(P_unit, dtype=np.float64)
+        geo = (lev.A0, lev.R, lev.Q, lev.vertex_map, fmask, fpos, P, P_unit, lev.sim_from_c,
+               lev.s0_Qs)
+        vi, wt, starts, kk = sm.vi, sm.wt, sm.starts, sm.k
+        m, tz = complex(M[0, 0], M[1, 0]), complex(t[0], t[1])
+        S = np.ascontiguousarray(S, dtype=np.float64)
+        S_next = np.empty_like(S)
+        maps = sm.maps(S)
+        E = np.empty((cap, lev.n_pixels), np.float32)
+        lo, hi = 0.2 * scale0, 5.0 * scale0
+        prev_move = 0.0
+        for it in range(1, cap + 1):
+            e0 = E[it - 1]
+            m, tz, c, move = step(remap(img, maps), *geo, m, tz, S, S_next, e0, vi, wt, starts,
+                                  kk, maps)
+            errors.append_pending(lev.A, e0)
+            if not move < np.inf or not lo < abs(m) < hi:
+                return (_mat(m), _vec(tz), c, S), it, False, True
+            S, S_next = S_next, S
+            if move < eps:
+                return (_mat(m), _vec(tz), c, S, maps), it, True, False
+            if _PREDICT is not None and prev_move > 0.0:
+                r = move / prev_move
+                if r < _PREDICT and move * r / (1.0 - r) < eps:
+                    return (_mat(m), _vec(tz), c, S, maps), it, True, False
+            prev_move = move
+        return (_mat(m), _vec(tz), c, S, maps), cap, False, False
+
     def _fit_level_general(self, lev: FitLevel, img: np.ndarray, S: np.ndarray, fixed,
                            cap: int, eps: float, errors: list[float]):
         """The iteration of any fit (fixed points, RGB, additive update): module docstring."""
@@ -731,6 +770,11 @@ class AAMFitter:
         if lim is not None:
             c = np.minimum(np.maximum(c, -lim), lim)      # = np.clip, without its wrapper
         S = self._shape(lev, M, t, c)
+        if fixed is not None and self.algorithm == "project-out" and \
+                self._update == "compose" and lev.n_channels == 1 and img.ndim == 2 and \
+                img.dtype == np.float32:
+            return self._project_out_fixed_compiled(lev, img, S, M, t, c, fixed, P, P_unit,
+                                                    cap, eps, scale0, errors)
         lam = None
         prev_move = 0.0
         algo, additive = self.algorithm, self._update == "additive"

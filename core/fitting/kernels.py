@@ -13,6 +13,8 @@ dispatch, more than its arithmetic on a 9,400-pixel model. Here an iteration is 
   ``AAMFitter._fit_level_fast``: ``e0 = I(W) - A0``, ``dc = R e0``, the composition and
   projection in the reference frame from ``TTB``, the similarity as complex scalars, the +-3
   sd clamp, the next vertices, their largest move, and the next iteration's maps.
+* :func:`project_out_fixed_step` -- the same with user-fixed points (the Annotate view's F,
+  the Track view's re-fit): the composition through the vertices and the weighted projection.
 * :func:`simultaneous_step` -- the same for the simultaneous / alternating algorithms: ``A
   e0``, ``|e0|^2``, the template gradient times ``e0``, ``SD^T e0`` and the Hessian terms
   from the packed quadratic forms (:func:`template_terms`) without temporaries, the Schur
@@ -31,7 +33,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["positions", "project_out_step", "simultaneous_step", "template_terms",
+__all__ = ["positions", "project_out_step", "project_out_fixed_step", "simultaneous_step",
+           "template_terms",
            "similarity_to", "project_vertices", "residual_rms"]
 
 _EXACT = dict(cache=True, nogil=True, error_model="numpy", boundscheck=False)
@@ -415,3 +418,44 @@ def residual_rms(rem, A0, A):
             acc += A[i, p] * e0[p]
         ll += np.float64(acc) * np.float64(acc)
     return np.sqrt(max(np.float64(ee) - ll, 0.0) / n)
+
+
+@njit(**_EXACT)
+def project_out_fixed_step(rem, A0, R, Q, vertex_map, fmask, fpos, P, P_unit, sim_from_c,
+                           s0_Qs, m, tz, S, S_next, e0, vi, wt, starts, kk, maps):
+    """One project-out iteration with user-fixed points (``AAMFitter._fit_level_general``):
+    ``dc = R e0``; the composition through the vertices (each moved by ``-J(S) (Q dc)_v``,
+    ``J`` the area-weighted affine of the triangles around it, ``vertex_map`` (2n, n)); the
+    fixed vertices (``fmask`` (n,) bool) set to ``fpos`` (n, 2); the weighted projection
+    ``P`` (:func:`project_vertices`); the next vertices into ``S_next`` and their maps.
+    Returns (m, tz, c, move)."""
+    nq = R.shape[0]
+    n = S.shape[0]
+    dc = np.empty(nq)
+    _residual_dot(rem, A0, R, e0, dc)
+    d = np.zeros(2 * n)
+    for q in range(2 * n):
+        acc = 0.0
+        for a in range(nq):
+            acc += Q[q, a] * dc[a]
+        d[q] = acc
+    S_new = np.empty((n, 2))
+    for v in range(n):
+        if fmask[v]:
+            S_new[v, 0], S_new[v, 1] = fpos[v, 0], fpos[v, 1]
+            continue
+        for r in range(2):
+            j0 = 0.0
+            j1 = 0.0
+            for u in range(n):
+                j0 += vertex_map[2 * v, u] * S[u, r]
+                j1 += vertex_map[2 * v + 1, u] * S[u, r]
+            S_new[v, r] = S[v, r] - (j0 * d[2 * v] + j1 * d[2 * v + 1])
+    m, tz, c = project_vertices(S_new, P, P_unit, sim_from_c, m, tz)
+    caug = np.empty(c.shape[0] + 1)
+    caug[0] = 1.0
+    caug[1:] = c
+    move = _next_vertices(s0_Qs, caug, m, tz, S, S_next)
+    if move < np.inf:
+        positions(vi, wt, S_next, starts, kk, maps)
+    return m, tz, c, move

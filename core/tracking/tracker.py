@@ -27,8 +27,8 @@ Per frame (:meth:`Tracker.track`)
 * **Shape modes fitted**: the leading modes explaining ``TrackSettings.shape_variance`` (0.9)
   of the model's shape variance, at least ``MIN_SHAPE_MODES`` (None: all). Measured on the 40
   GRID reference frames (``bench.bench_track_real``, a model of 80 dlib frames, 21 modes):
-  the 9 modes of 90% end 0.97 px from the hand points, 1.17 px on the lips, 29 frames of the
-  20 clips flagged, 199 frames/s per clip; all 21 modes 0.95 / 1.12 px, 64 flagged, 150
+  the 9 modes of 90% end 0.97 px from the hand points, 1.16 px on the lips, 29 frames of the
+  20 clips flagged, 509 frames/s per clip; all 21 modes 0.95 / 1.12 px, 65 flagged, 402
   frames/s (the trailing modes of a few dozen noisy shapes mostly fit noise and make more
   fits look unusual). All modes diverged (39 px) until the fitter's per-vertex Jacobians were
   weighted by the triangles' areas. A fit that stops at the iteration cap with a larger
