@@ -5,6 +5,7 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
+KERNELS := $(VENV)/.kernels-stamp
 SAMPLE ?= sample_project
 MENPOFIT_VENV := .venv-menpofit
 MENPOFIT_STAMP := $(MENPOFIT_VENV)/.installed-stamp
@@ -40,7 +41,7 @@ $(MENPOFIT_STAMP):
 	-@test -x $(MENPOFIT_VENV)/bin/python || $(PYTHON) -m venv $(MENPOFIT_VENV)
 	-$(MENPOFIT_VENV)/bin/pip install -q menpofit==0.7.1 "scipy<1.14" "numpy<2" && touch $@
 
-setup: system-deps $(STAMP)
+setup: system-deps $(STAMP) $(KERNELS)
 
 system-deps:
 	@bash scripts/system_deps.sh
@@ -50,6 +51,11 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e '.[test,proposals]'
 	@touch $(STAMP)
+
+# the fitter's compiled kernels, cached on disk so that no first fit waits for Numba
+$(KERNELS): $(STAMP) core/fitting/kernels.py
+	$(PY) -m core.fitting.warm
+	@touch $@
 
 lint: setup
 	$(VENV)/bin/lint-imports

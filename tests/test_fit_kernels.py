@@ -91,3 +91,12 @@ def test_appearance_sample_is_the_models_exactly(fit_data):
                                       model.appearance.sample(img, off))
         np.testing.assert_allclose(r.q, model.appearance.project(img, r.landmarks),
                                    rtol=1e-4, atol=1e-5)
+
+
+def test_warming_compiles_every_kernel_the_fitter_calls():
+    """``python -m core.fitting.warm`` (run by the set-up) leaves no kernel for a user's first
+    fit to compile: every public kernel has a compiled signature afterwards."""
+    from core.fitting.warm import warm
+    warm()
+    for name in K.__all__:
+        assert getattr(K, name).signatures, name
