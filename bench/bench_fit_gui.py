@@ -102,7 +102,8 @@ def main() -> None:
                         view.commit(LandmarkState(pts, flags, "corrected", "ibug68"),
                                     "bench reset")
                         app.processEvents()
-                        view._fitter, view._fitter_for = fitter, model
+                        win.session.wait_for_background()
+                        win.session._fitter = (win.session.model, fitter)   # the views' fitter
                         fixed = (flags & FIXED).astype(bool)
                         t0 = time.perf_counter()
                         fitter.fit(view.image, pts, fixed=(fixed, pts.copy()) if fixed.any()

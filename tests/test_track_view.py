@@ -172,3 +172,18 @@ def test_the_frames_worth_review_are_listed_and_a_click_goes_there(qtbot, window
     qtbot.mouseClick(view.suggestions.viewport(), QtCore.Qt.MouseButton.LeftButton,
                      pos=rect.center())
     assert s.frame == want[-1][0]
+
+
+def test_the_views_share_one_fitter_built_in_the_background(qtbot, window):
+    """The model's fitter is built (and its compiled kernels loaded) in a background thread as
+    soon as the model is current, before any F: the Annotate and Track views share it, and a
+    new current model gets its own."""
+    s = window.session
+    s.wait_for_background()
+    done = s._fitter
+    assert done is not None and done[0] is s.model        # built before anything asked
+    f = s.fitter()
+    assert f is done[1] and s.fitter() is f and f.model is s.model
+    other = s.project.load_model(s.model_row)
+    s.set_model(other, s.model_row)
+    assert s.fitter().model is other and s.fitter() is not f

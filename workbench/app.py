@@ -406,6 +406,7 @@ class MainWindow(QtWidgets.QMainWindow):
             if hasattr(view, "shutdown"):
                 view.shutdown()
         self.loader.stop()
+        self.session.wait_for_background()
         if self.session.project is not None:
             self.session.project.close()
         super().closeEvent(event)

@@ -6,6 +6,7 @@ project store at once.
 """
 from __future__ import annotations
 
+import threading
 from typing import Optional
 
 import numpy as np
@@ -49,6 +50,9 @@ class Session(QtCore.QObject):
         self.frame = 0
         self.model = None
         self.model_row = None
+        self._fitter: tuple | None = None       # (model, AAMFitter) of the current model
+        self._fitter_job: tuple | None = None   # (model, thread) building it
+        self._fitter_lock = threading.Lock()
         self.undo_stack = QtGui.QUndoStack(self)
         self._watcher = None
         self._timer = QtCore.QTimer(self)
@@ -140,4 +144,71 @@ class Session(QtCore.QObject):
     def set_model(self, model, row=None) -> None:
         self.model = model
         self.model_row = row
+        if model is not None:
+            self._prepare_fitter(model)
         self.modelChanged.emit(model)
+
+    # --- the interactive fitter ----------------------------------------------------------
+    def fitter(self):
+        """The current model's default :class:`core.fitting.AAMFitter` (project-out, two
+        levels, grey), shared by the views (the Annotate view's F, the Track view's re-fit).
+        It is built in a background thread as soon as the model is current, with one fit on a
+        blank frame so that its compiled kernels are loaded too: the first F does not wait
+        ~0.5 s for either. None without a model."""
+        model = self.model
+        if model is None:
+            return None
+        with self._fitter_lock:
+            done, job = self._fitter, self._fitter_job
+        if done is not None and done[0] is model:
+            return done[1]
+        if job is not None and job[0] is model:
+            job[1].join()
+            with self._fitter_lock:
+                done = self._fitter
+            if done is not None and done[0] is model:
+                return done[1]
+        fitter = _build_fitter(model)
+        with self._fitter_lock:
+            self._fitter = (model, fitter)
+        return fitter
+
+    def _prepare_fitter(self, model) -> None:
+        def build():
+            try:
+                f = _build_fitter(model, warm=True)
+            except Exception:              # noqa: BLE001 -- built again (and raised) on use
+                return
+            with self._fitter_lock:
+                if self._fitter is None or self._fitter[0] is not model:
+                    self._fitter = (model, f)
+
+        t = threading.Thread(target=build, name="fitter-warm", daemon=True)
+        with self._fitter_lock:
+            self._fitter_job = (model, t)
+        t.start()
+
+    def wait_for_background(self) -> None:
+        """Join the fitter's background build (the window's close waits for it)."""
+        with self._fitter_lock:
+            job = self._fitter_job
+        if job is not None:
+            job[1].join()
+
+
+def _build_fitter(model, warm: bool = False):
+    """``AAMFitter(model)``; with ``warm``, one fit of the mean shape on a blank frame (with and
+    without a fixed point) loads its compiled kernels from the disk cache."""
+    from core.fitting import AAMFitter
+
+    fitter = AAMFitter(model)
+    if warm:
+        shape = np.asarray(model.reference.apply(model.shape.mean_shape), float)
+        shape = shape - shape.min(axis=0) + 8.0          # the mean face, reference size
+        h, w = (np.ceil(shape.max(axis=0)) + 9).astype(int)[::-1]
+        frame = np.full((h, w, 3), 128, np.uint8)
+        fitter.fit(frame, shape, max_iters=2)
+        fixed = np.zeros(len(shape), bool)
+        fixed[0] = True
+        fitter.fit(frame, shape, fixed=(fixed, shape), max_iters=2)
+    return fitter

@@ -68,11 +68,18 @@ class LeftOut:
         return asdict(self)
 
 
-def _counts(project) -> dict[int, dict[int, int]]:
-    """media id -> {model id: predicted sets of that model} (one grouped query)."""
+def _counts(project, media_ids=None) -> dict[int, dict[int, int]]:
+    """media id -> {model id: predicted sets of that model} (one grouped query; over the
+    media ``media_ids`` only when given: one recording's state is asked at every edit in the
+    Track view, and the whole table of a 390-clip project takes ~30 ms to group)."""
     out: dict[int, dict[int, int]] = {}
+    where, args = "kind = 'predicted'", ()
+    if media_ids is not None:
+        ids = sorted({int(i) for i in media_ids})
+        where += f" AND media_id IN ({', '.join('?' * len(ids))})" if ids else " AND 0"
+        args = tuple(ids)
     for mid, source, n in project._q("SELECT media_id, source, COUNT(*) FROM landmarks WHERE "
-                                     "kind = 'predicted' GROUP BY media_id, source"):
+                                     f"{where} GROUP BY media_id, source", args):
         m = _TAG.match(source or "")
         if m:
             out.setdefault(mid, {})[int(m.group(1))] = int(n)
@@ -82,8 +89,8 @@ def _counts(project) -> dict[int, dict[int, int]]:
 def track_states(project, model_id: int, media=None) -> dict[str, TrackState]:
     """Per media name (``media``: media rows, names or ids; default every media), its
     :class:`TrackState` against model ``model_id``."""
-    counts = _counts(project)
     rows = project.media() if media is None else [project.get_media(m) for m in media]
+    counts = _counts(project, None if media is None else [m.id for m in rows])
     out = {}
     for m in rows:
         c = dict(counts.get(m.id, {}))

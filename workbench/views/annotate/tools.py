@@ -68,19 +68,9 @@ def fit_model(view) -> None:
         view.session.status.emit("Fitting needs every point placed with the model's scheme")
         return
     fixed = (st.flags & FIXED).astype(bool)
-    try:
-        from core.fitting import AAMFitter
-    except ImportError:
-        AAMFitter = None
-    if AAMFitter is not None:
-        if getattr(view, "_fitter_for", None) is not model:
-            view._fitter, view._fitter_for = AAMFitter(model), model
-        res = view._fitter.fit(view.image, pts, fixed=(fixed, pts.copy()) if fixed.any() else None)
-        new = res.landmarks
-    else:  # regularise through the shape model (Eq. 1, clamped to 3 sd)
-        pose, sp = model.shape.project(pts)
-        new = model.landmarks(pose, model.shape.pca.clamp(sp, 3.0))
-    new = np.where(fixed[:, None], pts, new)
+    res = view.session.fitter().fit(view.image, pts,
+                                    fixed=(fixed, pts.copy()) if fixed.any() else None)
+    new = np.where(fixed[:, None], pts, res.landmarks)
     if grey:        # a fit of a grey shape stays grey: still not checked by the user
         from workbench.views.annotate.review import GreyShapeCommand
 

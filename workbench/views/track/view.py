@@ -288,13 +288,9 @@ class TrackView(AnnotateView):
         if not np.isfinite(st.points).all():
             self.session.status.emit("Refitting needs every point placed")
             return
-        from core.fitting import AAMFitter
-
-        if getattr(self, "_fitter_for", None) is not model:
-            self._fitter, self._fitter_for = AAMFitter(model), model
         fixed = (st.flags & FIXED).astype(bool)
-        res = self._fitter.fit(self.image, st.points,
-                               fixed=(fixed, st.points.copy()) if fixed.any() else None)
+        res = self.session.fitter().fit(self.image, st.points,
+                                        fixed=(fixed, st.points.copy()) if fixed.any() else None)
         new = np.where(fixed[:, None], st.points, res.landmarks)
         provenance = "corrected" if st.provenance != "manual" else "manual"
         self.commit(LandmarkState(new, st.flags, provenance, st.scheme), "Refit frame")
