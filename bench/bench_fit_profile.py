@@ -102,8 +102,8 @@ def _load() -> float:
 
 def iteration_parts(mach, fitter, k: int, img, S) -> dict:
     """Time each part of one iteration of ``fitter`` at level ``k`` (level image ``img``, level
-    shape ``S``): the compiled parts of ``AAMFitter._project_out_compiled`` /
-    ``_simultaneous_compiled`` (:mod:`core.fitting.kernels`) called one by one."""
+    shape ``S``): the compiled parts of :mod:`core.fitting.loops`' iterations
+    (:mod:`core.fitting.kernels`) called one by one."""
     from core.fitting import kernels as K
 
     lev = fitter.levels[k]

@@ -51,10 +51,20 @@ from core.model.warp import PiecewiseAffineWarp
 from core.shape.align import Similarity
 
 __all__ = ["LUMA", "FitLevel", "WarpSampler", "similarity_basis", "extend_outside",
-           "pyramid_images", "mv", "vm"]
+           "pyramid_images", "mv", "vm", "mat", "vec"]
 
 LUMA = np.array([0.299, 0.587, 0.114])   # ITU-R BT.601, as cv2.COLOR_RGB2GRAY
 _MAX_K_ELEMENTS = 25_000_000            # n_feat * (m+1) * nq above which K is not precomputed
+
+
+def mat(m: complex) -> np.ndarray:
+    """The 2x2 matrix ``[[a, -b], [b, a]]`` of the similarity ``z -> m z``, ``m = a + ib``."""
+    return np.array([[m.real, -m.imag], [m.imag, m.real]])
+
+
+def vec(t: complex) -> np.ndarray:
+    """``(Re t, Im t)``: a translation as a vector."""
+    return np.array([t.real, t.imag])
 
 
 def mv(M: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -73,6 +73,8 @@ import cv2
 import numpy as np
 
 from core.fitting.basis import LUMA, FitLevel, extend_outside, mv, pyramid_images, vm
+from core.fitting.basis import mat as _mat
+from core.fitting.basis import vec as _vec
 from core.fitting.blas import single_threaded_blas
 from core.model.face_model import FaceModel
 from core.model.warp import PiecewiseAffineWarp
@@ -85,14 +87,16 @@ _FIX_WEIGHT = 1e6      # projection weight of a user-fixed vertex (free vertices
 _CLAMP_SD = 3.0        # shape coefficients are kept within +-3 sd (not with fixed points)
 _COARSE_EPS = 0.1      # px of the level's image: stop threshold of the coarser levels
 _PREDICT = 0.9         # stop early when moves shrink by this ratio or less (module docstring)
-_NO_LIMIT = np.zeros(0)
 
 
-def _kernels():
-    """:mod:`core.fitting.kernels` (Numba, ~0.3 s to import: only when a fit runs)."""
-    from core.fitting import kernels
-
-    return kernels
+def _kernels(loops: bool = False):
+    """:mod:`core.fitting.kernels`, or with ``loops`` :mod:`core.fitting.loops` (Numba, ~0.3 s
+    to import: only when a fit runs)."""
+    if loops:
+        from core.fitting import loops as mod
+    else:
+        from core.fitting import kernels as mod
+    return mod
 
 
 class FitErrors(Sequence):
@@ -239,14 +243,6 @@ def _procrustes(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarra
     c = np.vdot(zs, zd) / max(np.vdot(zs, zs).real, 1e-300)
     M = np.array([[c.real, -c.imag], [c.imag, c.real]])
     return M, md - M @ ms
-
-
-def _mat(m: complex) -> np.ndarray:
-    return np.array([[m.real, -m.imag], [m.imag, m.real]])
-
-
-def _vec(t: complex) -> np.ndarray:
-    return np.array([t.real, t.imag])
 
 
 class AAMFitter:
@@ -560,12 +556,13 @@ class AAMFitter:
         algo = self.algorithm
         po = algo == "project-out"
         R, A, TTB, sim2 = lev.R, lev.A, lev.TTB, lev.sim2
-        if po:
-            return self._project_out_compiled(lev, img, S, caug, m, tz, lim, cap, eps,
-                                              scale0, errors)
+        if po:                 # compiled (core.fitting.loops): the same iteration
+            return _kernels(loops=True).project_out(lev, img, S, caug, m, tz, lim, cap, eps,
+                                                    scale0, _PREDICT, errors)
         if lev.K2 is not None and lev.n_appearance:
-            return self._simultaneous_compiled(lev, img, S, caug, m, tz, lim, cap, eps,
-                                               scale0, errors, algo == "alternating")
+            return _kernels(loops=True).simultaneous(lev, img, S, caug, m, tz, lim, cap, eps,
+                                                     scale0, _PREDICT, errors,
+                                                     algo == "alternating")
         Zc = np.empty((5, len(c)))           # c = (Re w, Im w, Re wt, Im wt, 1) @ Zc
         Zc[2:] = lev.shape_Gu.T
         (u00, u01, u02), (u10, u11, u12), (u20, u21, u22), (u30, u31, u32) = \
@@ -634,122 +631,6 @@ class AAMFitter:
             prev_move = move
         return (_mat(m), _vec(tz), c.copy(), S), cap, False, False
 
-    @staticmethod
-    def _project_out_compiled(lev: FitLevel, img: np.ndarray, S: np.ndarray, caug: np.ndarray,
-                              m: complex, tz: complex, lim, cap: int, eps: float,
-                              scale0: float, errors: FitErrors):
-        """The project-out iterations of :meth:`_fit_level_fast` as two calls each: the
-        remap and one compiled step (:func:`core.fitting.kernels.project_out_step`, the same
-        arithmetic). ``caug`` = (1, c) and ``S`` its vertices; returns as ``_fit_level``."""
-        sm = lev.sampler
-        step, remap = _kernels().project_out_step, sm.remap
-        A0, R, A, TTB, sim2 = lev.A0, lev.R, lev.A, lev.TTB, lev.sim2
-        sim_Gu, shape_Gu, s0_Qs = lev.sim_Gu, lev.shape_Gu, lev.s0_Qs
-        vi, wt, starts, kk = sm.vi, sm.wt, sm.starts, sm.k
-        lim = _NO_LIMIT if lim is None else np.ascontiguousarray(lim, dtype=np.float64)
-        S = np.ascontiguousarray(S, dtype=np.float64)
-        S_next = np.empty_like(S)
-        maps = sm.maps(S)
-        E = np.empty((cap, lev.n_pixels), np.float32)      # every iteration's error image
-        c = caug[1:]
-        lo, hi = 0.2 * scale0, 5.0 * scale0
-        prev_move = 0.0
-        for it in range(1, cap + 1):
-            e0 = E[it - 1]
-            m, tz, move = step(remap(img, maps), A0, R, TTB, sim2, sim_Gu, shape_Gu, s0_Qs,
-                               caug, m, tz, lim, S, S_next, e0, vi, wt, starts, kk, maps)
-            errors.append_pending(A, e0)
-            if not move < np.inf or not lo < abs(m) < hi:
-                return (_mat(m), _vec(tz), c.copy(), S), it, False, True
-            S, S_next = S_next, S
-            if move < eps:
-                return (_mat(m), _vec(tz), c.copy(), S, maps), it, True, False
-            if _PREDICT is not None and prev_move > 0.0:
-                r = move / prev_move
-                if r < _PREDICT and move * r / (1.0 - r) < eps:
-                    return (_mat(m), _vec(tz), c.copy(), S, maps), it, True, False
-            prev_move = move
-        return (_mat(m), _vec(tz), c.copy(), S, maps), cap, False, False
-
-    @staticmethod
-    def _simultaneous_compiled(lev: FitLevel, img: np.ndarray, S: np.ndarray,
-                               caug: np.ndarray, m: complex, tz: complex, lim, cap: int,
-                               eps: float, scale0: float, errors: FitErrors,
-                               alternating: bool):
-        """The simultaneous / alternating iterations of :meth:`_fit_level_fast` as two calls
-        each (:func:`core.fitting.kernels.simultaneous_step`); as
-        :meth:`_project_out_compiled`."""
-        sm = lev.sampler
-        step, remap = _kernels().simultaneous_step, sm.remap
-        args = (lev.A0, lev.A, lev.G0.reshape(-1), lev.grad_nb, lev.grad_coef, lev.warp.bary,
-                lev.Q, lev.K2, np.ascontiguousarray(lev._ij_flat, dtype=np.int64),
-                np.ascontiguousarray(lev._ab_full, dtype=np.int64), lev.L)
-        geo = (lev.TTB, lev.sim2, lev.sim_Gu, lev.shape_Gu, lev.s0_Qs)
-        vi, wt, starts, kk = sm.vi, sm.wt, sm.starts, sm.k
-        lim = _NO_LIMIT if lim is None else np.ascontiguousarray(lim, dtype=np.float64)
-        S = np.ascontiguousarray(S, dtype=np.float64)
-        S_next = np.empty_like(S)
-        maps = sm.maps(S)
-        lam = np.zeros(lev.n_appearance)
-        c = caug[1:]
-        lo, hi = 0.2 * scale0, 5.0 * scale0
-        prev_move = 0.0
-        for it in range(1, cap + 1):
-            mode = 2 if alternating else (0 if it == 1 else 1)
-            m, tz, move, err = step(remap(img, maps), *args, lam, mode, *geo, caug, m, tz, lim,
-                                    S, S_next, vi, wt, starts, kk, maps)
-            errors.append(err)
-            if not move < np.inf or not lo < abs(m) < hi:
-                return (_mat(m), _vec(tz), c.copy(), S), it, False, True
-            S, S_next = S_next, S
-            if move < eps:
-                return (_mat(m), _vec(tz), c.copy(), S, maps), it, True, False
-            if _PREDICT is not None and prev_move > 0.0:
-                r = move / prev_move
-                if r < _PREDICT and move * r / (1.0 - r) < eps:
-                    return (_mat(m), _vec(tz), c.copy(), S, maps), it, True, False
-            prev_move = move
-        return (_mat(m), _vec(tz), c.copy(), S, maps), cap, False, False
-
-    @staticmethod
-    def _project_out_fixed_compiled(lev: FitLevel, img: np.ndarray, S: np.ndarray, M, t, c,
-                                    fixed, P, P_unit, cap: int, eps: float, scale0: float,
-                                    errors: FitErrors):
-        """The project-out iterations of :meth:`_fit_level_general` with fixed points, as two
-        calls each (:func:`core.fitting.kernels.project_out_fixed_step`)."""
-        sm = lev.sampler
-        step, remap = _kernels().project_out_fixed_step, sm.remap
-        fmask = np.ascontiguousarray(fixed[0], dtype=np.bool_)
-        fpos = np.ascontiguousarray(fixed[1], dtype=np.float64)
-        P = np.ascontiguousarray(P, dtype=np.float64)
-        P_unit = np.ascontiguousarray(P_unit, dtype=np.float64)
-        geo = (lev.A0, lev.R, lev.Q, lev.vertex_map, fmask, fpos, P, P_unit, lev.sim_from_c,
-               lev.s0_Qs)
-        vi, wt, starts, kk = sm.vi, sm.wt, sm.starts, sm.k
-        m, tz = complex(M[0, 0], M[1, 0]), complex(t[0], t[1])
-        S = np.ascontiguousarray(S, dtype=np.float64)
-        S_next = np.empty_like(S)
-        maps = sm.maps(S)
-        E = np.empty((cap, lev.n_pixels), np.float32)
-        lo, hi = 0.2 * scale0, 5.0 * scale0
-        prev_move = 0.0
-        for it in range(1, cap + 1):
-            e0 = E[it - 1]
-            m, tz, c, move = step(remap(img, maps), *geo, m, tz, S, S_next, e0, vi, wt, starts,
-                                  kk, maps)
-            errors.append_pending(lev.A, e0)
-            if not move < np.inf or not lo < abs(m) < hi:
-                return (_mat(m), _vec(tz), c, S), it, False, True
-            S, S_next = S_next, S
-            if move < eps:
-                return (_mat(m), _vec(tz), c, S, maps), it, True, False
-            if _PREDICT is not None and prev_move > 0.0:
-                r = move / prev_move
-                if r < _PREDICT and move * r / (1.0 - r) < eps:
-                    return (_mat(m), _vec(tz), c, S, maps), it, True, False
-            prev_move = move
-        return (_mat(m), _vec(tz), c, S, maps), cap, False, False
-
     def _fit_level_general(self, lev: FitLevel, img: np.ndarray, S: np.ndarray, fixed,
                            cap: int, eps: float, errors: list[float]):
         """The iteration of any fit (fixed points, RGB, additive update): module docstring."""
@@ -773,8 +654,9 @@ class AAMFitter:
         if fixed is not None and self.algorithm == "project-out" and \
                 self._update == "compose" and lev.n_channels == 1 and img.ndim == 2 and \
                 img.dtype == np.float32:
-            return self._project_out_fixed_compiled(lev, img, S, M, t, c, fixed, P, P_unit,
-                                                    cap, eps, scale0, errors)
+            return _kernels(loops=True).project_out_fixed(
+                lev, img, S, complex(M[0, 0], M[1, 0]), complex(t[0], t[1]), c, fixed, P,
+                P_unit, cap, eps, scale0, _PREDICT, errors)
         lam = None
         prev_move = 0.0
         algo, additive = self.algorithm, self._update == "additive"
