@@ -154,6 +154,25 @@ def _next_vertices(s0_Qs, caug, m, tz, S, S_next):
 
 
 @njit(**_EXACT)
+def _advance(caug, TTB, dc, sim2, sim_Gu, shape_Gu, nq, m, tz, lim, s0_Qs, S, S_next, vi, wt,
+             starts, kk, maps):
+    """After the increment ``dc``: the composition and projection (:func:`_compose`), the new
+    similarity, the +-3 sd clamp (``lim`` (k,), or empty), the next vertices into ``S_next``
+    and, when finite, their maps. Returns (m, tz, move)."""
+    m1, t1 = _compose(caug, TTB, dc, sim2, sim_Gu, shape_Gu, nq)
+    tz = tz + m * t1
+    m = m * m1
+    k = caug.shape[0] - 1
+    if lim.shape[0] == k:
+        for i in range(k):
+            caug[1 + i] = min(max(caug[1 + i], -lim[i]), lim[i])
+    move = _next_vertices(s0_Qs, caug, m, tz, S, S_next)
+    if move < np.inf:
+        positions(vi, wt, S_next, starts, kk, maps)
+    return m, tz, move
+
+
+@njit(**_EXACT)
 def project_out_step(rem, A0, R, TTB, sim2, sim_Gu, shape_Gu, s0_Qs, caug, m, tz, lim,
                      S, S_next, e0, vi, wt, starts, kk, maps):
     """One project-out iteration after the remap (module docstring).
@@ -165,16 +184,8 @@ def project_out_step(rem, A0, R, TTB, sim2, sim_Gu, shape_Gu, s0_Qs, caug, m, tz
     nq = R.shape[0]
     dc = np.empty(nq)
     _residual_dot(rem, A0, R, e0, dc)
-    m1, t1 = _compose(caug, TTB, dc, sim2, sim_Gu, shape_Gu, nq)
-    tz = tz + m * t1
-    m = m * m1
-    k = caug.shape[0] - 1
-    if lim.shape[0] == k:
-        for i in range(k):
-            caug[1 + i] = min(max(caug[1 + i], -lim[i]), lim[i])
-    move = _next_vertices(s0_Qs, caug, m, tz, S, S_next)
-    if move < np.inf:
-        positions(vi, wt, S_next, starts, kk, maps)
+    m, tz, move = _advance(caug, TTB, dc, sim2, sim_Gu, shape_Gu, nq, m, tz, lim, s0_Qs, S,
+                           S_next, vi, wt, starts, kk, maps)
     return m, tz, move
 
 
@@ -315,16 +326,8 @@ def simultaneous_step(rem, A0, A, G0f, nb, coef, bary, Q, K2, ij_flat, ab_full, 
     else:
         dc = np.linalg.solve(H - Cm.T @ Cm, sd_e0 - Cm.T @ lam_best)
         lam += (lam_best - lam) - Cm @ dc
-    m1, t1 = _compose(caug, TTB, dc, sim2, sim_Gu, shape_Gu, nq)
-    tz = tz + m * t1
-    m = m * m1
-    k = caug.shape[0] - 1
-    if lim.shape[0] == k:
-        for i in range(k):
-            caug[1 + i] = min(max(caug[1 + i], -lim[i]), lim[i])
-    move = _next_vertices(s0_Qs, caug, m, tz, S, S_next)
-    if move < np.inf:
-        positions(vi, wt, S_next, starts, kk, maps)
+    m, tz, move = _advance(caug, TTB, dc, sim2, sim_Gu, shape_Gu, nq, m, tz, lim, s0_Qs, S,
+                           S_next, vi, wt, starts, kk, maps)
     return m, tz, move, err
 
 
