@@ -136,7 +136,6 @@ class WarpSampler:
         from core.fitting import kernels          # Numba: imported when a fitter is built
 
         self._positions = kernels.positions
-        self.similarity = kernels.similarity_to        # used by FitLevel.similarity_to
         self.n_pixels, self.layout = warp.n_pixels, warp._layout
         self.vi = np.ascontiguousarray(warp._run_vi, dtype=np.int64)         # (3, r)
         self.wt = np.ascontiguousarray(warp._run_w, dtype=np.float64)        # (2, 3, r)
@@ -158,7 +157,8 @@ class WarpSampler:
         return self.maps(S).view(np.complex64).ravel()
 
     def remap(self, img: np.ndarray, maps: np.ndarray) -> np.ndarray:
-        """Samples of a 2-D float32 image at ``maps`` (n_pad, 2): (n_pad,) float32."""
+        """Samples of an image (h, w) float32, or (h, w, C), at ``maps`` (n_pad, 2), zero
+        outside it: (n_pad * C,) of the image's dtype, pixel-major."""
         out = cv2.remap(img, maps.reshape(*self.layout, 2), None, cv2.INTER_LINEAR,
                         borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
         return out.reshape(-1)
@@ -287,6 +287,9 @@ class FitLevel:
         C = mean_img.shape[-1]
         self.n_channels, self.n_pixels = C, warp.n_pixels
         self.sampler = WarpSampler(warp)
+        from core.fitting.kernels import similarity_to     # compiled (imported by the sampler)
+
+        self._similarity = similarity_to
         n_feat = self.n_pixels * C
         A0 = mean_img[mask].reshape(n_feat).astype(np.float64)
         m_raw = len(comp_img)
@@ -406,8 +409,8 @@ class FitLevel:
     def similarity_to(self, S: np.ndarray) -> tuple[complex, complex]:
         """The least-squares similarity s0 -> S (n, 2) finite, as complex (m, t): ``z -> m z +
         t`` (the fitter's ``_procrustes(s0, S)``, in a few products)."""
-        return self.sampler.similarity(np.ascontiguousarray(S, dtype=np.float64),
-                                       self._s0c, self._s0c_norm, self._s0_mean)
+        return self._similarity(np.ascontiguousarray(S, dtype=np.float64), self._s0c,
+                                self._s0c_norm, self._s0_mean)
 
     # --- per-iteration algebra ------------------------------------------------------------------
     def template_gradient(self, lam: np.ndarray) -> np.ndarray:

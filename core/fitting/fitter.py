@@ -89,14 +89,18 @@ _COARSE_EPS = 0.1      # px of the level's image: stop threshold of the coarser 
 _PREDICT = 0.9         # stop early when moves shrink by this ratio or less (module docstring)
 
 
-def _kernels(loops: bool = False):
-    """:mod:`core.fitting.kernels`, or with ``loops`` :mod:`core.fitting.loops` (Numba, ~0.3 s
-    to import: only when a fit runs)."""
-    if loops:
-        from core.fitting import loops as mod
-    else:
-        from core.fitting import kernels as mod
-    return mod
+def _kernels():
+    """:mod:`core.fitting.kernels` (Numba, ~0.3 s to import: only when a fit runs)."""
+    from core.fitting import kernels
+
+    return kernels
+
+
+def _loops():
+    """:mod:`core.fitting.loops`, the compiled level loops (imports the kernels)."""
+    from core.fitting import loops
+
+    return loops
 
 
 class FitErrors(Sequence):
@@ -459,11 +463,8 @@ class AAMFitter:
                 or lev.warp is not self.model.appearance.warp:
             return self.model.appearance.sample(image, landmarks)
         sm = lev.sampler
-        vals = cv2.remap(np.ascontiguousarray(img), sm.maps(landmarks).reshape(*sm.layout, 2),
-                         None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
-                         borderValue=(0.0,) * 4)
-        vals = vals.reshape(-1, 3)[: sm.n_pixels].astype(np.float32)
-        return vals.reshape(-1) * np.float32(1.0 / 255.0)
+        vals = sm.remap(np.ascontiguousarray(img), sm.maps(landmarks)).reshape(-1, 3)
+        return vals[: sm.n_pixels].astype(np.float32).reshape(-1) * np.float32(1.0 / 255.0)
 
     @classmethod
     def _final_error(cls, lev: FitLevel, img: np.ndarray, S: np.ndarray,
@@ -511,7 +512,7 @@ class AAMFitter:
         m, tz, c = _kernels().project_vertices(np.ascontiguousarray(S, dtype=np.float64), P,
                                                P_unit, lev.sim_from_c, complex(M[0, 0], M[1, 0]),
                                                complex(t[0], t[1]))
-        return np.array([[m.real, -m.imag], [m.imag, m.real]]), np.array([tz.real, tz.imag]), c
+        return _mat(m), _vec(tz), c
 
     @staticmethod
     def _shape(lev: FitLevel, M: np.ndarray, t: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -523,19 +524,22 @@ class AAMFitter:
                    eps: float, errors: list[float]):
         """Iterate at one level from the level-image shape S. Returns ((M, t, c, S), iters,
         stopped-on-small-update, diverged)."""
+        compiled = self.algorithm == "project-out" or (lev.K2 is not None
+                                                       and lev.n_appearance > 0)
         if fixed is None and self._update == "compose" and lev.n_channels == 1 \
-                and img.ndim == 2 and img.dtype == np.float32:
+                and img.ndim == 2 and img.dtype == np.float32 and compiled:
             return self._fit_level_fast(lev, img, S, cap, eps, errors)
         return self._fit_level_general(lev, img, S, fixed, cap, eps, errors)
 
     def _fit_level_fast(self, lev: FitLevel, img: np.ndarray, S: np.ndarray, cap: int,
                         eps: float, errors: list[float]):
-        """:meth:`_fit_level_general` without fixed points, grey, compositional (issue #23):
-        the same iteration with the warp's maps precomputed (:class:`WarpSampler`), the
-        composition and projection done in the reference frame from precomputed small
-        products (``FitLevel._composition_tensor``), the similarity kept as complex scalars,
-        and, for the simultaneous / alternating algorithms, ``SD^T e`` as ``SD^T e0 - C^T
-        lambda`` (no template image is formed)."""
+        """:meth:`_fit_level_general` without fixed points, grey, compositional, compiled
+        (issue #23; :mod:`core.fitting.loops`): the same iteration with the warp's maps
+        precomputed (:class:`WarpSampler`), the composition and projection done in the
+        reference frame from precomputed small products (``FitLevel._composition_tensor``),
+        the similarity kept as complex scalars, and, for the simultaneous / alternating
+        algorithms (with the packed quadratic forms), ``SD^T e`` as ``SD^T e0 - C^T lambda``
+        (no template image is formed)."""
         if not np.isfinite(S).all():
             return (np.eye(2), np.zeros(2), np.zeros(lev.n_shape), S), 0, False, True
         m, tz = lev.similarity_to(S)
@@ -545,91 +549,15 @@ class AAMFitter:
         m, tz = complex(M[0, 0], M[1, 0]), complex(t[0], t[1])
         if lim is not None:
             c = np.minimum(np.maximum(c, -lim), lim)
-        sample, A0, n_pix, nq = lev.sampler.sample, lev.A0, lev.n_pixels, lev.n_params
-        B = 2 * nq * nq
-        caug = np.empty(len(c) + 1)          # (1, c): the state; c is a view of it
+        caug = np.empty(len(c) + 1)          # (1, c): the state
         caug[0] = 1.0
         caug[1:] = c
-        c = caug[1:]
-        s0_Qs = lev.s0_Qs
-        S = ((s0_Qs @ caug).view(np.complex128) * m + tz).view(np.float64).reshape(-1, 2)
-        algo = self.algorithm
-        po = algo == "project-out"
-        R, A, TTB, sim2 = lev.R, lev.A, lev.TTB, lev.sim2
-        if po:                 # compiled (core.fitting.loops): the same iteration
-            return _kernels(loops=True).project_out(lev, img, S, caug, m, tz, lim, cap, eps,
-                                                    scale0, _PREDICT, errors)
-        if lev.K2 is not None and lev.n_appearance:
-            return _kernels(loops=True).simultaneous(lev, img, S, caug, m, tz, lim, cap, eps,
-                                                     scale0, _PREDICT, errors,
-                                                     algo == "alternating")
-        Zc = np.empty((5, len(c)))           # c = (Re w, Im w, Re wt, Im wt, 1) @ Zc
-        Zc[2:] = lev.shape_Gu.T
-        (u00, u01, u02), (u10, u11, u12), (u20, u21, u22), (u30, u31, u32) = \
-            lev.sim_Gu.tolist()
-        lam = None
-        prev_move = 0.0
-        dot, sqrt, array = np.dot, np.sqrt, np.array
-        for it in range(1, cap + 1):
-            e0 = sample(img, S)
-            e0 -= A0
-            if po:                 # dc = R e0; the residual's A e0 when it is read
-                dc = (R @ e0).astype(np.float64)
-                errors.append_pending(A, e0)
-            else:
-                lam_best = A @ e0
-                r2 = float(dot(e0, e0)) - float(dot(lam_best, lam_best))
-                errors.append(float(sqrt(max(r2, 0.0) / n_pix)))
-                if algo == "alternating" or lam is None:
-                    lam = lam_best.astype(np.float64)
-                g = lev.template_gradient(lam)
-                H, Cm = lev.hessian_terms(lam, g)
-                sd_e0 = lev.sd_times(g, e0)
-                if algo == "simultaneous":
-                    b_l = lam_best - lam          # = A e, the rows of A being orthonormal
-                    # b_p - Cm^T b_l with b_p = SD^T (e0 - A^T lam) = SD^T e0 - Cm^T lam
-                    dc = np.linalg.solve(H - Cm.T @ Cm, sd_e0 - Cm.T @ lam_best)
-                    lam = lam + (b_l - Cm @ dc)
-                else:
-                    dc = np.linalg.solve(H, sd_e0 - Cm.T @ lam)
-            # composition (N o W) o (N o W)(dc)^-1 and projection, in the reference frame:
-            # z = (Q^T y, Q^T i y) of the composed reference shape y (FitLevel)
-            X = caug @ TTB
-            z = X[B:] - X[:B].reshape(2 * nq, nq) @ dc
-            a0, a1, a2, a3, b0, b1, b2, b3 = (sim2 @ z).tolist()
-            m1, t1 = 1.0 + 0j, 0j
-            for _ in range(4):
-                w = 1.0 / m1
-                wt = w * t1
-                wr, wi, vr, vi = w.real, w.imag, wt.real, wt.imag
-                al = wr * a0 + wi * b0 + vr * u00 + vi * u01 + u02
-                be = wr * a1 + wi * b1 + vr * u10 + vi * u11 + u12
-                tx = wr * a2 + wi * b2 + vr * u20 + vi * u21 + u22
-                ty = wr * a3 + wi * b3 + vr * u30 + vi * u31 + u32
-                t1 += m1 * complex(tx, ty)
-                m1 *= complex(1.0 + al, be)
-                if max(abs(al), abs(be)) < 1e-10 and max(abs(tx), abs(ty)) < 1e-8:
-                    break
-            Zc[:2] = z.reshape(2, nq)[:, 4:]
-            dot(array((wr, wi, vr, vi, 1.0)), Zc, out=c)
-            tz, m = tz + m * t1, m * m1
-            if lim is not None:
-                np.minimum(np.maximum(c, -lim, out=c), lim, out=c)
-            S_next = ((s0_Qs @ caug).view(np.complex128) * m + tz).view(np.float64
-                                                                        ).reshape(-1, 2)
-            move = float(np.abs(S_next - S).max())               # NaN if S_next is not finite
-            scale = abs(m)
-            if not move < np.inf or not 0.2 * scale0 < scale < 5.0 * scale0:
-                return (_mat(m), _vec(tz), c.copy(), S), it, False, True
-            S = S_next
-            if move < eps:
-                return (_mat(m), _vec(tz), c.copy(), S), it, True, False
-            if _PREDICT is not None and prev_move > 0.0:
-                r = move / prev_move
-                if r < _PREDICT and move * r / (1.0 - r) < eps:
-                    return (_mat(m), _vec(tz), c.copy(), S), it, True, False
-            prev_move = move
-        return (_mat(m), _vec(tz), c.copy(), S), cap, False, False
+        S = ((lev.s0_Qs @ caug).view(np.complex128) * m + tz).view(np.float64).reshape(-1, 2)
+        if self.algorithm == "project-out":
+            return _loops().project_out(lev, img, S, caug, m, tz, lim, cap, eps, scale0,
+                                        _PREDICT, errors)
+        return _loops().simultaneous(lev, img, S, caug, m, tz, lim, cap, eps, scale0, _PREDICT,
+                                     errors, self.algorithm == "alternating")
 
     def _fit_level_general(self, lev: FitLevel, img: np.ndarray, S: np.ndarray, fixed,
                            cap: int, eps: float, errors: list[float]):
@@ -654,7 +582,7 @@ class AAMFitter:
         if fixed is not None and self.algorithm == "project-out" and \
                 self._update == "compose" and lev.n_channels == 1 and img.ndim == 2 and \
                 img.dtype == np.float32:
-            return _kernels(loops=True).project_out_fixed(
+            return _loops().project_out_fixed(
                 lev, img, S, complex(M[0, 0], M[1, 0]), complex(t[0], t[1]), c, fixed, P,
                 P_unit, cap, eps, scale0, _PREDICT, errors)
         lam = None

@@ -42,34 +42,34 @@ _FAST = dict(_EXACT, fastmath=True)
 
 
 @njit(**_EXACT)
+def _run_sum(wt, row, j, S, a, b, c, d):
+    """``wt[row, 0, j] S[a, d] + wt[row, 1, j] S[b, d] + wt[row, 2, j] S[c, d]`` in float64, in
+    that order (``PiecewiseAffineWarp._positions``' sums)."""
+    acc = wt[row, 0, j] * S[a, d]
+    acc += wt[row, 1, j] * S[b, d]
+    acc += wt[row, 2, j] * S[c, d]
+    return acc
+
+
+@njit(**_EXACT)
 def positions(vi, wt, S, starts, kk, maps):
     """Sampling maps of shape ``S`` into ``maps`` (n_pad, 2) float32.
 
     ``vi`` (3, r) vertex ids and ``wt`` (2, 3, r) weights of each run's start (``wt[0]``) and
     per-pixel step (``wt[1]``); ``starts`` (r + 1,) first pixel of each run; ``kk`` (n_pad,)
-    float32 offset of each pixel in its run. The sums are those of ``B @ S`` in
-    ``WarpSampler`` (zero plus the three terms in order, float64)."""
-    r = vi.shape[1]
-    for j in range(r):
+    float32 offset of each pixel in its run. The start and step are rounded to float32 and a
+    pixel's position is ``step k + start`` in float32: ``to_base``'s arithmetic, so the maps
+    are bit-identical to its."""
+    for j in range(vi.shape[1]):
         a, b, c = vi[0, j], vi[1, j], vi[2, j]
-        sx = 0.0 + wt[0, 0, j] * S[a, 0]
-        sx += wt[0, 1, j] * S[b, 0]
-        sx += wt[0, 2, j] * S[c, 0]
-        sy = 0.0 + wt[0, 0, j] * S[a, 1]
-        sy += wt[0, 1, j] * S[b, 1]
-        sy += wt[0, 2, j] * S[c, 1]
-        tx = 0.0 + wt[1, 0, j] * S[a, 0]
-        tx += wt[1, 1, j] * S[b, 0]
-        tx += wt[1, 2, j] * S[c, 0]
-        ty = 0.0 + wt[1, 0, j] * S[a, 1]
-        ty += wt[1, 1, j] * S[b, 1]
-        ty += wt[1, 2, j] * S[c, 1]
-        sx32, sy32 = np.float32(sx), np.float32(sy)
-        tx32, ty32 = np.float32(tx), np.float32(ty)
+        sx = np.float32(_run_sum(wt, 0, j, S, a, b, c, 0))
+        sy = np.float32(_run_sum(wt, 0, j, S, a, b, c, 1))
+        tx = np.float32(_run_sum(wt, 1, j, S, a, b, c, 0))
+        ty = np.float32(_run_sum(wt, 1, j, S, a, b, c, 1))
         for p in range(starts[j], starts[j + 1]):
             k = kk[p]
-            maps[p, 0] = np.float32(tx32 * k) + sx32
-            maps[p, 1] = np.float32(ty32 * k) + sy32
+            maps[p, 0] = np.float32(tx * k) + sx
+            maps[p, 1] = np.float32(ty * k) + sy
 
 
 @njit(**_FAST)
@@ -83,6 +83,30 @@ def _residual_dot(rem, A0, R, e0, dc):
         for p in range(n):
             acc += R[i, p] * e0[p]
         dc[i] = acc
+
+
+@njit(**_EXACT)
+def _similarity_passes(Gs, m, tz):
+    """The similarity ``z -> m z + tz`` re-estimated to convergence (up to 4 passes): each pass
+    reads its increment ``(al, be, tx, ty) = Gs v`` with ``v = (Re w, Im w, Re w tz, Im w
+    tz, 1)``, ``w = 1 / m`` (``Gs`` (4, 5): the projection is linear in ``N^-1``), then
+    ``tz += m (tx + i ty)``, ``m *= 1 + al + i be``. Returns (m, tz, v of the last pass)."""
+    v = np.empty(5)
+    for _ in range(4):
+        w = 1.0 / m
+        wt = w * tz
+        v[0], v[1], v[2], v[3], v[4] = w.real, w.imag, wt.real, wt.imag, 1.0
+        al = be = tx = ty = 0.0
+        for col in range(5):
+            al += Gs[0, col] * v[col]
+            be += Gs[1, col] * v[col]
+            tx += Gs[2, col] * v[col]
+            ty += Gs[3, col] * v[col]
+        tz += m * complex(tx, ty)
+        m *= complex(1.0 + al, be)
+        if max(abs(al), abs(be)) < 1e-10 and max(abs(tx), abs(ty)) < 1e-8:
+            break
+    return m, tz, v
 
 
 @njit(**_EXACT)
@@ -109,24 +133,14 @@ def _compose(caug, TTB, dc, sim2, sim_Gu, shape_Gu, nq):
         for a in range(2 * nq):
             acc += sim2[r, a] * z[a]
         g[r] = acc
-    m1 = 1.0 + 0j
-    t1 = 0j
-    wr = wi = vr = vi = 0.0
-    for _ in range(4):
-        w = 1.0 / m1
-        wt = w * t1
-        wr, wi, vr, vi = w.real, w.imag, wt.real, wt.imag
-        al = wr * g[0] + wi * g[4] + vr * sim_Gu[0, 0] + vi * sim_Gu[0, 1] + sim_Gu[0, 2]
-        be = wr * g[1] + wi * g[5] + vr * sim_Gu[1, 0] + vi * sim_Gu[1, 1] + sim_Gu[1, 2]
-        tx = wr * g[2] + wi * g[6] + vr * sim_Gu[2, 0] + vi * sim_Gu[2, 1] + sim_Gu[2, 2]
-        ty = wr * g[3] + wi * g[7] + vr * sim_Gu[3, 0] + vi * sim_Gu[3, 1] + sim_Gu[3, 2]
-        t1 += m1 * complex(tx, ty)
-        m1 *= complex(1.0 + al, be)
-        if max(abs(al), abs(be)) < 1e-10 and max(abs(tx), abs(ty)) < 1e-8:
-            break
+    Gs = np.empty((4, 5))
+    for r in range(4):
+        Gs[r, 0], Gs[r, 1] = g[r], g[4 + r]
+        Gs[r, 2], Gs[r, 3], Gs[r, 4] = sim_Gu[r, 0], sim_Gu[r, 1], sim_Gu[r, 2]
+    m1, t1, v = _similarity_passes(Gs, 1.0 + 0j, 0j)
     for i in range(caug.shape[0] - 1):
-        caug[1 + i] = (wr * z[4 + i] + wi * z[nq + 4 + i] + vr * shape_Gu[i, 0]
-                       + vi * shape_Gu[i, 1] + shape_Gu[i, 2])
+        caug[1 + i] = (v[0] * z[4 + i] + v[1] * z[nq + 4 + i] + v[2] * shape_Gu[i, 0]
+                       + v[3] * shape_Gu[i, 1] + shape_Gu[i, 2])
     return m1, t1
 
 
@@ -380,21 +394,7 @@ def project_vertices(S, P, P_unit, sim_from_c, m, tz):
             for a in range(4):
                 acc += sim_from_c[r, a] * G[a, col]
             Gs[r, col] = acc
-    v = np.empty(5)
-    for _ in range(4):
-        w = 1.0 / m
-        wt = w * tz
-        v[0], v[1], v[2], v[3], v[4] = w.real, w.imag, wt.real, wt.imag, 1.0
-        al = be = tx = ty = 0.0
-        for col in range(5):
-            al += Gs[0, col] * v[col]
-            be += Gs[1, col] * v[col]
-            tx += Gs[2, col] * v[col]
-            ty += Gs[3, col] * v[col]
-        tz += m * complex(tx, ty)
-        m *= complex(1.0 + al, be)
-        if max(abs(al), abs(be)) < 1e-10 and max(abs(tx), abs(ty)) < 1e-8:
-            break
+    m, tz, v = _similarity_passes(Gs, m, tz)
     c = np.empty(nq - 4)
     for i in range(nq - 4):
         acc = 0.0
