@@ -282,7 +282,7 @@ def tracked_frame(mach, model) -> None:
     from core.media import VideoReader
     from core.store import Project
     from core.tracking import Tracker, TrackSettings
-    from core.tracking.tracker import fit_no_worse
+    from core.tracking.tracker import fit_no_worse, velocity_start
 
     clip = sorted(grid_dir().glob("*.mpg"))[12]
     s = TrackSettings()
@@ -322,7 +322,7 @@ def tracked_frame(mach, model) -> None:
         t1 = time.perf_counter()
         fit_no_worse(tracker.fitter, frames[i], begin)          # from the flow's start
         t2 = time.perf_counter()
-        vel = prev if i < 2 else prev + tracker.velocity_gain * (prev - res.landmarks[i - 2])
+        vel = velocity_start(prev, None if i < 2 else res.landmarks[i - 2])
         fr = fit_no_worse(tracker.fitter, frames[i], vel)      # from the velocity start
         t3 = time.perf_counter()
         tracker._assess(fr, prev, True)

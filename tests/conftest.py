@@ -45,3 +45,17 @@ def sample_store(tmp_path_factory):
     build_codebook(d).save(d / "codebook.npz")
     Project.create_from_sample(d).close()
     return d
+
+
+@pytest.fixture(scope="session")
+def astronaut_fit():
+    """A model of 30 perturbed copies of the astronaut test image (skimage) and 4 other copies
+    to fit: ``(model, test_images, test_shapes)`` (the fitter's speed and kernel tests)."""
+    from core.model import FaceModel
+    from core.sample import astronaut_face, perturbed_set
+
+    image, shape, scheme = astronaut_face()
+    images, shapes = perturbed_set(image, shape, n=30, seed=3)
+    model = FaceModel.train(images, shapes, scheme=scheme)
+    test_images, test_shapes = perturbed_set(image, shape, n=4, seed=99)
+    return model, test_images, test_shapes

@@ -6,17 +6,12 @@ import pytest
 from core.fitting import AAMFitter
 from core.fitting import kernels as K
 from core.fitting.fitter import _features
-from core.model import FaceModel
-from core.sample import astronaut_face, perturbed_set
 
 
 @pytest.fixture(scope="module")
-def fit_data():
-    image, shape, scheme = astronaut_face()
-    images, shapes = perturbed_set(image, shape, n=30, seed=3)
-    model = FaceModel.train(images, shapes, scheme=scheme)
-    test_images, test_shapes = perturbed_set(image, shape, n=2, seed=99)
-    return model, test_images, test_shapes
+def fit_data(astronaut_fit):
+    model, imgs, gts = astronaut_fit
+    return model, imgs[:2], gts[:2]
 
 
 def test_template_terms_equal_the_numpy_algebra(fit_data):

@@ -17,19 +17,14 @@ import pytest
 
 from core.fitting import AAMFitter
 from core.fitting.fitter import _features
-from core.model import FaceModel
-from core.sample import astronaut_face, perturbed_set
 from core.shape import Similarity
 
 ALGOS = ("project-out", "simultaneous", "alternating")
 
 
 @pytest.fixture(scope="module")
-def data():
-    image, shape, scheme = astronaut_face()
-    images, shapes = perturbed_set(image, shape, n=30, seed=3)
-    model = FaceModel.train(images, shapes, scheme=scheme)
-    test_images, test_shapes = perturbed_set(image, shape, n=4, seed=99)
+def data(astronaut_fit):
+    model, test_images, test_shapes = astronaut_fit
     rng = np.random.default_rng(5)
     starts = []
     for gt in test_shapes:

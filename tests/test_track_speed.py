@@ -76,22 +76,29 @@ def _decode_all(path, order):
         return [r.frame(i) for i in order], r._stream.codec_context.thread_count
 
 
+def _decode_both_ways(path, order):
+    """The frames ``order`` of ``path`` decoded with FFmpeg's default threads and on one thread:
+    ``(frames, threads)`` of each."""
+    from core.media.video import set_decode_threads
+    try:
+        set_decode_threads(None)
+        many = _decode_all(path, order)
+        set_decode_threads(1)
+        one = _decode_all(path, order)
+    finally:
+        set_decode_threads(None)
+    return many, one
+
+
 @pytest.mark.parametrize("clip", CLIPS[:2])
 def test_decoding_on_one_thread_gives_the_same_pixels(clip):
     """Tracking workers decode on one thread: every frame of a GRID clip (MPEG-1), read in
     order and at random (seeks), equals FFmpeg's default multithreaded decode."""
-    from core.media.video import set_decode_threads
     path = VIDEOS / f"{clip}.mpg"
     with VideoReader(path) as r:
         n = len(r)
     order = list(range(n)) + [int(i) for i in np.random.default_rng(0).permutation(n)[:20]]
-    try:
-        set_decode_threads(None)
-        many, t_many = _decode_all(path, order)
-        set_decode_threads(1)
-        one, t_one = _decode_all(path, order)
-    finally:
-        set_decode_threads(None)
+    (many, t_many), (one, t_one) = _decode_both_ways(path, order)
     assert t_one == 1 and t_many != 1
     assert all(np.array_equal(a, b) for a, b in zip(many, one))
 
@@ -99,20 +106,13 @@ def test_decoding_on_one_thread_gives_the_same_pixels(clip):
 def test_decoding_an_h264_file_on_one_thread_gives_the_same_pixels(tmp_path):
     """The same for an H.264 mp4 (B-frames, a GOP of 10 frames, so seeks land mid-GOP)."""
     from core.media import write_video
-    from core.media.video import set_decode_threads
     rng = np.random.default_rng(1)
     base = rng.integers(0, 255, (64, 80, 3), dtype=np.uint8)
     frames = [np.roll(base, 2 * k, axis=1) for k in range(36)]
     path = tmp_path / "v.mp4"
     write_video(path, frames, 25, keyframe_interval=10)
     order = list(range(36)) + [30, 5, 17, 35, 0, 11]
-    try:
-        set_decode_threads(None)
-        many, _ = _decode_all(path, order)
-        set_decode_threads(1)
-        one, t_one = _decode_all(path, order)
-    finally:
-        set_decode_threads(None)
+    (many, _), (one, t_one) = _decode_both_ways(path, order)
     assert t_one == 1 and all(np.array_equal(a, b) for a, b in zip(many, one))
 
 

@@ -409,11 +409,7 @@ def residual_rms(rem, A0, A):
     """RMS of ``e0 = rem[:n_pix] - A0`` after its best fit by the orthonormal rows of ``A``
     (m, n_pix): ``sqrt((|e0|^2 - |A e0|^2) / n_pix)``."""
     n = A0.shape[0]
-    e0 = np.empty(n, np.float32)
-    ee = np.float32(0.0)
-    for p in range(n):
-        e0[p] = rem[p] - A0[p]
-        ee += e0[p] * e0[p]
+    e0, ee = _residual(rem, A0)
     ll = 0.0
     for i in range(A.shape[0]):
         acc = np.float32(0.0)

@@ -279,6 +279,7 @@ def open_background(path):
         raise RenderError(f"{p}: not a readable image or video ({exc})") from None
     return str(p)
 
+
 def composite_video(project, inputs, model, res, out_mp4, sound, *, bg=None, scene=None,
                     backdrop: str | None = None, on_black: bool = False, feather: float = 3.0,
                     renderer: str = "mouth", rep: Reporter, t: dict, progress=None, cancel=None):
@@ -325,7 +326,6 @@ def composite_video(project, inputs, model, res, out_mp4, sound, *, bg=None, sce
                         cancel=cancel)
     t["video"] = time.perf_counter()
     return info, res, used, how, notes
-
 
 
 def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, audio=None,

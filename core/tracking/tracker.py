@@ -18,7 +18,7 @@ Per frame (:meth:`Tracker.track`)
 * **Velocity start** (``TrackSettings.velocity_start``, on by default; issue #23): the flow
   was the largest part of a tracked frame once fitting was fast (``bench.bench_fit_profile``),
   so a frame is fitted first from the previous landmarks moved by their last step (constant
-  velocity, ``Tracker.velocity_gain`` 1) and the flow's start is computed only when that fit
+  velocity, :func:`velocity_start`) and the flow's start is computed only when that fit
   fails a check (then the better of the two fits is kept). On the 20 GRID reference clips
   (``bench.bench_track_real``'s model and thresholds) the 40 reference frames end 0.972 px
   (mean) / 2.753 px (95th percentile) / 1.164 px (lips) from the hand points against the
@@ -136,6 +136,13 @@ def mean_pose_start(model: FaceModel, shapes: Iterable[np.ndarray] | None = None
         raise ValueError("no annotated shapes to place the mean shape")
     pr = np.array([[q.scale, q.rotation, q.tx, q.ty] for q in poses]).mean(axis=0)
     return model.landmarks(Similarity(*pr))
+
+
+def velocity_start(prev: np.ndarray, before: np.ndarray | None) -> np.ndarray:
+    """The previous frame's landmarks ``prev`` (n, 2) moved by their last step (from
+    ``before``, the frame before it; ``prev`` itself when there is none): a constant-velocity
+    prediction of the next frame's."""
+    return prev if before is None else prev + (prev - before)
 
 
 def fit_no_worse(fitter: AAMFitter, image: np.ndarray, start: np.ndarray, fixed=None
@@ -269,11 +276,6 @@ class Tracker:
         self._recent: list[float] = []
         self._k = self.fitter.n_shape
         self._retry: AAMFitter | None = retry_fitter
-        #: fit each frame first from the previous shape moved by ``velocity_gain`` times its
-        #: last step, computing the optical flow's start only when that fit fails a check
-        #: (``TrackSettings.velocity_start``; module docstring)
-        self.velocity_first = self.settings.velocity_start
-        self.velocity_gain = 1.0
         r = self.settings.retry_algorithm
         self._retry_wanted = bool(r) and r != self.fitter.algorithm
 
@@ -423,10 +425,10 @@ class Tracker:
                 if begin is None:                  # no annotated frame: face box or fallback
                     f, begin, detected = self._first(frame, fallback)
                 begin = np.asarray(begin, float)
-            elif prev_ok and s.optical_flow and self.velocity_first:
+            elif prev_ok and s.optical_flow and s.velocity_start:
                 # the previous shape moved by its last step: fitted first; the flow's start
                 # only when that fit fails a check
-                begin = prev if before_prev is None else prev + self.velocity_gain * (prev - before_prev)
+                begin = velocity_start(prev, before_prev)
                 f = frame.fit(self.fitter, begin)
                 if f.bits:
                     begin = self._flow(prev_grey, grey, prev)
