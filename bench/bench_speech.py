@@ -7,7 +7,7 @@ colour. JSON lines.
 
 The real talker is a GRID s1 project built as the README's "A real talker end to end" does
 (import ``/work/shared/grid-s1`` or ``$GRID_S1_DIR``, 80 dlib proposals accepted, train, track
-every frame, codebook, predictor), cached in ``$TMPDIR/workbench-bench-grid-speech`` (a few
+every frame, codebook, predictor, acoustic predictor), cached in ``$TMPDIR/workbench-bench-grid-speech`` (a few
 minutes the first time), or ``--project`` (an existing one, read as it is; its predictor is
 retrained only with ``--train``). GRID corpus: Cooke et al. 2006, CC BY 4.0.
 """
@@ -28,6 +28,10 @@ ROWS_KEYS = ("rmse", "r", "lm", "dtw", "r_open", "open_err", "lip_shape", "lip_b
              "lip_labiodental", "lip_rounded", "lip_open", "var")
 
 
+#: the synthesis rows the goals name (beside the paper's N = 1, 3, 5).
+SYNTH_ROWS = ("search", "search + sound", "learned")
+
+
 def _emit(**fig) -> None:
     print(json.dumps(fig), flush=True)
 
@@ -45,7 +49,10 @@ def grid_project(project: Path | None) -> Path:
     if project is not None:
         return project
     d = Path(tempfile.gettempdir()) / "workbench-bench-grid-speech"
-    if (d / "predictor.npz").exists():
+    if (d / "predictor.npz").exists() and (d / "acoustic.npz").exists():
+        return d
+    if (d / "predictor.npz").exists():      # cached before the acoustic predictor
+        _cli("acoustic", d, "-q")
         return d
     _cli("import", d, GRID, "--talker", "s1", "-q")
     _cli("propose", d, "--talker", "s1", "--frames", "80", "--accept")
@@ -53,6 +60,7 @@ def grid_project(project: Path | None) -> Path:
     _cli("track", d, "--workers", "2", "-q")
     _cli("codebook", d, "-q")
     _cli("predictor", d, "-q")
+    _cli("acoustic", d, "-q")
     return d
 
 
@@ -65,11 +73,11 @@ def evaluation_rows(directory: Path, data: str) -> None:
     for name, row in ev.rows.items():
         _emit(name="eval", data=data, method=name, sentences=len(ev.sentences),
               **{k: (None if not np.isfinite(row[k]) else round(row[k], 4)) for k in ROWS_KEYS})
-    best = max((m for m in ev.rows if m.startswith("N=") or m in ("search", "learned")),
+    best = max((m for m in ev.rows if m.startswith("N=") or m in SYNTH_ROWS),
                key=lambda m: ev.rows[m]["r_open"])
     beats = {m: all(ev.beats(m, b, k) for b in ("viseme", "dominance")
                     for k in ("rmse", "r", "lm", "dtw", "r_open", "lip_shape"))
-             for m in ev.rows if m.startswith("N=") or m in ("search", "learned")}
+             for m in ev.rows if m.startswith("N=") or m in SYNTH_ROWS}
     _emit(name="eval_summary", data=data, best=best, best_r_open=round(ev.rows[best]["r_open"], 4),
           best_lip_shape=round(min(ev.rows[m]["lip_shape"] for m in beats), 5),
           beats_viseme_and_dominance_on_every_measure=beats, seconds=round(secs, 1),
@@ -90,6 +98,14 @@ def synthesis_speed(directory: Path) -> None:
             "search": lambda: synthesize(cb, segs, exclude_sentences=(sid,))}
     if pred is not None:
         runs["learned"] = lambda: synthesize(cb, segs, method="learned", predictor=pred)
+    from core.synthesis.acoustic import load_audio16k, project_acoustic, sentence_audio
+    from core.synthesis.sound_blend import blend_with_sound
+
+    acoustic = project_acoustic(directory, cb)[0]
+    if acoustic is not None and "sound" in acoustic.info:   # the sound decoded once, as a
+        x16 = load_audio16k(sentence_audio(directory)(sid))  # view holds it
+        runs["search + sound"] = lambda: blend_with_sound(
+            synthesize(cb, segs, exclude_sentences=(sid,)), cb, acoustic, x16, rate=16000)
     times = {k: [] for k in runs}
     for fn in runs.values():
         fn()                                            # warm the indexes
@@ -199,12 +215,13 @@ def composite_checks(directory: Path) -> None:
 
 def sample_project() -> Path:
     d = Path(tempfile.gettempdir()) / "workbench-bench-sample-speech"
-    if (d / "predictor.npz").exists():
+    if (d / "predictor.npz").exists() and (d / "acoustic.npz").exists():
         return d
     _cli("sample", d)
     _cli("train", d, "-o", d / "model.npz", "-q")
     _cli("codebook", d, "-q")
     _cli("predictor", d, "-q")
+    _cli("acoustic", d, "-q")
     return d
 
 

@@ -125,3 +125,58 @@ def test_random_lip_movement_keeps_the_talkers_skin_still(grid_project):
         face[:, rows[0] + int(0.45 * (rows[-1] - rows[0])):] = False   # above the nose
         return np.array([f[m].mean(0) for f, m in zip(frames, face)]).std(0).mean()
     assert upper_face_drift(new) < 0.6 * upper_face_drift(old)
+
+
+def test_a_recordings_face_is_blended_with_what_its_sound_says(grid_project, tmp_path, capsys):
+    """Issue 21's search + sound: the acoustic predictor chooses its sound weights on the
+    sentences its early stopping held back (the least speech error of the grid, the phones
+    alone among the candidates); eval gets the row; synth --audio with the transcript blends,
+    --no-sound-blend does not, and the blend is (1 - w) search + w sound in the speech part."""
+    from core.synthesis.acoustic import load_audio16k, predict_acoustic, project_acoustic
+    from core.synthesis.methods import synthesize
+    from core.synthesis.sound_blend import (SILENCE_WEIGHTS, SPEECH_WEIGHTS,
+                                            blend_with_sound, frame_in_silence)
+    from core.synthesis.unit_selection import _segments
+
+    assert cli_main(["acoustic", str(grid_project), "--epochs", "3", "-q"]) == 0
+    cb = Codebook.load(grid_project / "codebook.npz")
+    acoustic, why = project_acoustic(grid_project, cb)
+    snd = acoustic.info["sound"]
+    assert why is None and snd["sentences"] == acoustic.info["validation_sentences"] >= 2
+    assert snd["speech"] in SPEECH_WEIGHTS and snd["silence"] in SILENCE_WEIGHTS
+    assert snd["mse"] <= snd["mse_phones_only"]
+
+    sid = next(s for s, sp in zip(cb.sentences, cb.splits) if sp == "test")
+    segs = _segments(cb.alignments[sid])
+    res = synthesize(cb, segs, exclude_sentences=(sid,))
+    x16 = load_audio16k(str(GRID / f"{sid}.mpg"))
+    sp = cb.speech
+    same = blend_with_sound(res, cb, acoustic, x16, rate=16000, weights=(0.0, 0.0))
+    np.testing.assert_allclose(same.params, sp.speech_part(res.params), atol=1e-9)
+    heard = blend_with_sound(res, cb, acoustic, x16, rate=16000, weights=(1.0, 1.0))
+    np.testing.assert_allclose(sp.speech_coords(heard.params),
+                               predict_acoustic(acoustic, x16, res.times), atol=1e-6)
+    sil = frame_in_silence(segs, res.times)
+    assert sil[0] and sil[-1] and not sil[len(sil) // 2]     # GRID: silence around the words
+
+    capsys.readouterr()
+    assert cli_main(["eval", str(grid_project), "--n", "3", "--json", "-q"]) == 0
+    rows = json.loads(capsys.readouterr().out)["rows"]
+    assert np.isfinite(rows["search + sound"]["r_open"])
+    assert rows["search + sound"]["rmse"] != rows["search"]["rmse"]
+
+    from core.media.video import read_audio, write_wav
+
+    words = " ".join(w.word for w in cb.alignments[sid].words if w.word not in ("sil", "sp"))
+    wav = tmp_path / f"{sid}.wav"
+    write_wav(wav, *read_audio(str(GRID / f"{sid}.mpg")))
+    csv = {}
+    for flag in ([], ["--no-sound-blend"]):
+        out, csv[bool(flag)] = tmp_path / f"s{len(flag)}.mp4", tmp_path / f"s{len(flag)}.csv"
+        assert cli_main(["synth", str(grid_project), "--audio", str(wav),
+                         "--transcript", words, "-o", str(out), "--on-black",
+                         "--csv", str(csv[bool(flag)]), "--json", "-q", *flag]) == 0
+        notes = json.loads(capsys.readouterr().out)["notes"]
+        assert any("blended with the recording's sound" in n for n in notes) == (not flag)
+    blended, phones_only = (np.loadtxt(csv[k], delimiter=",", skiprows=1) for k in (False, True))
+    assert blended.shape == phones_only.shape and not np.allclose(blended, phones_only)

@@ -83,16 +83,25 @@ def get_decoder():
 
 
 def _load_audio(audio: AudioInput, rate: int | None) -> tuple[np.ndarray, int]:
-    """Mono float samples in [-1, 1] and their rate from a wav path or an array."""
+    """Mono float samples in [-1, 1] and their rate from a wav path, another audio or video
+    file (its sound, through PyAV), or an array."""
     if isinstance(audio, (str, os.PathLike)):
         from core.speech.festival import read_wav
 
         if rate is not None:
             raise ValueError("rate= is only for sample arrays; a wav file carries its own rate")
+        if os.fspath(audio).lower().endswith(".wav"):
+            try:
+                return read_wav(audio)
+            except (EOFError, ValueError, wave.Error) as exc:
+                raise AlignmentFailed(f"cannot read audio {os.fspath(audio)}: {exc}") from exc
+        from core.media.video import VideoError, read_audio
+
         try:
-            return read_wav(audio)
-        except (EOFError, ValueError, wave.Error) as exc:
+            x, rate = read_audio(audio)
+        except VideoError as exc:
             raise AlignmentFailed(f"cannot read audio {os.fspath(audio)}: {exc}") from exc
+        return np.asarray(x, np.float64), int(rate)
     if rate is None:
         raise ValueError("rate= (Hz) is required when passing samples")
     x = np.asarray(audio)

@@ -25,119 +25,22 @@ neutral) and the codebook's 3 sd clamp.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from core.media.progress import CancelFn, ProgressFn, Reporter
+from core.synthesis.acoustic_features import (AHEAD, DELTA, HOP, N_MELS, N_MFCC,  # noqa: F401
+                                              PAST, RATE, SMOOTH, WIN, AcousticFeatures,
+                                              _deltas, _mfcc, features, load_audio16k,
+                                              predict_acoustic)
 
 __all__ = ["AcousticFeatures", "features", "train_acoustic", "synthesize_acoustic",
            "predict_acoustic", "load_audio16k", "project_acoustic", "train_project_acoustic",
            "ACOUSTIC_FILE", "RATE", "HOP", "WIN", "PAST", "AHEAD", "SMOOTH", "sentence_audio"]
 
-RATE = 16000        #: Hz
-HOP = 160           #: samples between feature frames (10 ms)
-WIN = 400           #: samples per feature frame (25 ms)
-N_MFCC = 13
-N_MELS = 40
-DELTA = 2           #: delta regression half-width (frames)
-PAST = 20           #: feature frames before a video frame's time in its window (200 ms)
-AHEAD = 4           #: feature frames after it (40 ms; + deltas + half a window: 72 ms)
-SMOOTH = 0.5        #: causal smoother y_t = a y_{t-1} + (1 - a) x_t
 ACOUSTIC_FILE = "acoustic.npz"
 HIDDEN = (512, 512)
-
-
-def load_audio16k(audio, rate: int | None = None) -> np.ndarray:
-    """Mono float32 samples at 16 kHz from a wav / audio / video file or ``(samples, rate)``."""
-    from fractions import Fraction
-
-    from scipy.signal import resample_poly
-
-    if isinstance(audio, (str, Path)):
-        from core.media.video import read_audio
-
-        x, rate = read_audio(audio)
-    else:
-        x = audio
-        if rate is None:
-            raise ValueError("rate= is needed with samples")
-    x = np.asarray(x, np.float64)
-    if x.ndim == 2:
-        x = x.mean(axis=1)
-    if int(rate) != RATE:
-        f = Fraction(RATE, int(rate))
-        x = resample_poly(x, f.numerator, f.denominator)
-    return x.astype(np.float32)
-
-
-_MEL = None
-
-
-def _mfcc(x: np.ndarray) -> np.ndarray:
-    """(K, 13) MFCCs of the complete 25 ms frames of ``x`` (16 kHz), frame k at 160 k."""
-    import librosa
-
-    if len(x) < WIN:
-        return np.zeros((0, N_MFCC), np.float32)
-    global _MEL
-    if _MEL is None:
-        _MEL = librosa.filters.mel(sr=RATE, n_fft=WIN, n_mels=N_MELS, htk=True)
-    spec = np.abs(librosa.stft(np.asarray(x, np.float32), n_fft=WIN, hop_length=HOP,
-                               win_length=WIN, center=False)) ** 2
-    S = _MEL @ spec          # = librosa.feature.melspectrogram(..., htk=True), its basis kept
-    m = librosa.feature.mfcc(S=librosa.power_to_db(S, top_db=None), n_mfcc=N_MFCC)
-    return m.T.astype(np.float32)
-
-
-def _deltas(c: np.ndarray, lo: int, hi: int) -> np.ndarray:
-    """Deltas of rows ``lo..hi-1`` of ``c`` (K, d), edges repeated."""
-    K = len(c)
-    idx = np.arange(lo, hi)
-    d = np.zeros((hi - lo, c.shape[1]), np.float32)
-    for n in range(1, DELTA + 1):
-        d += n * (c[np.minimum(idx + n, K - 1)] - c[np.maximum(idx - n, 0)])
-    return d / (2 * sum(n * n for n in range(1, DELTA + 1)))
-
-
-def features(x16: np.ndarray) -> np.ndarray:
-    """(K, 26) MFCCs and deltas of 16 kHz samples (module docstring)."""
-    c = _mfcc(x16)
-    return np.concatenate([c, _deltas(c, 0, len(c))], axis=1) if len(c) else \
-        np.zeros((0, 2 * N_MFCC), np.float32)
-
-
-@dataclass(frozen=True)
-class AcousticFeatures:
-    """The window settings of an acoustic predictor (stored in its ``info``)."""
-
-    past: int = PAST
-    ahead: int = AHEAD
-
-    def centre(self, t: np.ndarray) -> np.ndarray:
-        """Feature frame index whose 25 ms window is centred nearest time ``t`` (s)."""
-        return np.round((np.asarray(t, float) * RATE - WIN / 2) / HOP).astype(np.int64)
-
-    def lookahead_s(self) -> float:
-        """Sound after a frame's time needed before that frame can be computed (s)."""
-        return (self.ahead + DELTA) * HOP / RATE + WIN / 2 / RATE
-
-    def windows(self, F: np.ndarray, times: np.ndarray) -> np.ndarray:
-        """(n, (past + ahead + 1) * 26) the stacked feature windows of frames at ``times``."""
-        n = len(times)
-        if len(F) == 0:
-            return np.zeros((n, (self.past + self.ahead + 1) * F.shape[1]), np.float32)
-        k = self.centre(times)[:, None] + np.arange(-self.past, self.ahead + 1)[None]
-        return F[np.clip(k, 0, len(F) - 1)].reshape(n, -1)
-
-    def to_info(self) -> dict:
-        return {"rate": RATE, "hop": HOP, "win": WIN, "n_mfcc": N_MFCC, "n_mels": N_MELS,
-                "delta": DELTA, "past": self.past, "ahead": self.ahead, "smooth": SMOOTH}
-
-    @staticmethod
-    def from_info(info: dict) -> "AcousticFeatures":
-        return AcousticFeatures(int(info.get("past", PAST)), int(info.get("ahead", AHEAD)))
 
 
 def sentence_audio(directory):
@@ -175,10 +78,13 @@ def _training_data(codebook, ids, audio_of, win: AcousticFeatures, fps: float, r
 def train_acoustic(codebook, audio_of, *, past: int = PAST, ahead: int = AHEAD,
                    hidden=HIDDEN, alpha: float = 1e-3, max_epochs: int = 40, seed: int = 0,
                    progress: ProgressFn | None = None, cancel: CancelFn | None = None,
-                   sentences=None):
+                   sentences=None, choose_sound: bool = True):
     """Train the acoustic predictor (module docstring) on the codebook's training sentences
     (or ``sentences``); ``audio_of(sid)`` gives each one's audio (a media path, or
-    ``(samples, rate)``). Returns a :class:`core.synthesis.learned.Predictor`."""
+    ``(samples, rate)``). ``choose_sound``: also choose the weights with which the search is
+    blended with this predictor for recorded speech (:mod:`core.synthesis.sound_blend`, on the
+    validation sentences; ``info["sound"]``). Returns a :class:`core.synthesis.learned.
+    Predictor`."""
     from core.synthesis.learned import Predictor, PredictorError, _train_sentences, fit_network
 
     rep, t0 = Reporter(progress, cancel), time.perf_counter()
@@ -195,15 +101,22 @@ def train_acoustic(codebook, audio_of, *, past: int = PAST, ahead: int = AHEAD,
     t_feat = time.perf_counter() - t0
     W, b, (xm, xs, ym, ys), history, best = fit_network(
         X, Y, Xv, Yv, hidden=hidden, alpha=alpha, max_epochs=max_epochs, seed=seed,
-        reporter=rep.sub(0.25, 1.0))
+        reporter=rep.sub(0.25, 0.9 if choose_sound else 1.0))
     info = {"sentences": len(ids), "validation_sentences": len(val), "frames": len(X),
             "epochs": len(history), "validation_mse": history, "best_validation_mse": best,
             "hidden": list(hidden), "alpha": alpha, "feature_seconds": round(t_feat, 2),
             "train_seconds": round(time.perf_counter() - t0, 2), "acoustic": win.to_info()}
-    rep.step(1.0, f"trained in {info['train_seconds']} s")
-    return Predictor([w.astype(np.float32) for w in W], [v.astype(np.float32) for v in b],
+    pred = Predictor([w.astype(np.float32) for w in W], [v.astype(np.float32) for v in b],
                      xm.astype(np.float32), xs.astype(np.float32), ym, ys,
                      codebook.speech.n_speech, past, 0, "mlp", info, "acoustic")
+    if choose_sound:      # core.synthesis.sound_blend: on the sentences early stopping held back
+        from core.synthesis.sound_blend import choose_weights
+
+        info["sound"] = choose_weights(codebook, pred, audio_of, val, fps=fps,
+                                       progress=rep.sub(0.9, 1.0).step)
+    info["train_seconds"] = round(time.perf_counter() - t0, 2)
+    rep.step(1.0, f"trained in {info['train_seconds']} s")
+    return pred
 
 
 def causal_smooth(z: np.ndarray, a: float = SMOOTH, state: np.ndarray | None = None):
@@ -214,12 +127,6 @@ def causal_smooth(z: np.ndarray, a: float = SMOOTH, state: np.ndarray | None = N
         prev = row if prev is None else a * prev + (1 - a) * row
         y[i] = prev
     return y, prev
-
-
-def predict_acoustic(predictor, x16: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """(n, n_speech) ``z_S`` (unsmoothed) at ``times`` (s) of 16 kHz samples."""
-    win = AcousticFeatures.from_info(predictor.info.get("acoustic", {}))
-    return predictor.predict(win.windows(features(x16), np.asarray(times, float)))
 
 
 def clamp_params(codebook, params: np.ndarray, clamp_sd: float = 3.0) -> np.ndarray:

@@ -54,6 +54,9 @@ Rows
 ``N=1..``      the synthesiser (:func:`core.synthesis.synthesize_parameters`, GCV smoothing).
 ``search``     the sentence-level search (:mod:`core.synthesis.sentence_search`) at its
                defaults (:data:`core.synthesis.methods.DEFAULTS`: 5 paths, C = 2).
+``search + sound``  the search blended with the acoustic predictor's reading of the held-out
+               sentence's own sound (:mod:`core.synthesis.sound_blend`; the phones and their
+               timing come from that sound already): only with a trained acoustic predictor.
 ``linear``     baseline: the 15-frame window of one-hot phones through ridge regression to the
                speech part (:func:`core.synthesis.learned.train_linear`, trained here).
 ``learned``    the project's sliding-window network (:mod:`core.synthesis.learned`).
@@ -285,7 +288,7 @@ def _segments_of(codebook, sid: str, project: Path | None, entry: dict | None):
 
 def evaluate(codebook, model, *, project_dir=None, n_values: Sequence[int] = (1, 3, 5),
              context: int = 1, smoothing="gcv", seed: int = 0, search: bool = True,
-             predictor=None, linear: bool = True,
+             predictor=None, linear: bool = True, acoustic=None, audio_of=None,
              progress: ProgressFn | None = None, cancel: CancelFn | None = None) -> Evaluation:
     """Evaluate on the codebook's held-out sentences (see the module docstring).
 
@@ -293,7 +296,10 @@ def evaluate(codebook, model, *, project_dir=None, n_values: Sequence[int] = (1,
     ``search``: a row for the sentence-level search (``search``); ``predictor``: a trained
     :class:`core.synthesis.learned.Predictor` for the ``learned`` row; ``linear``: the linear
     sliding-window baseline (``linear``, trained here on the training sentences). These three
-    need the codebook's speech space.
+    need the codebook's speech space. ``acoustic`` (an acoustic predictor with sound weights)
+    and ``audio_of(sid)`` (each held-out sentence's recording): the ``search + sound`` row,
+    the search blended with what the sentence's own sound says
+    (:mod:`core.synthesis.sound_blend`).
     """
     rep, cb = Reporter(progress, cancel), codebook
     tests = [s for s, sp in zip(cb.sentences, cb.splits) if sp == "test"]
@@ -316,12 +322,23 @@ def evaluate(codebook, model, *, project_dir=None, n_values: Sequence[int] = (1,
         from core.synthesis.learned import train_linear
 
         lin = train_linear(cb)
-    extra = (["search"] if search else []) + (["linear"] if linear else []) \
+    from core.synthesis.sound_blend import ROW as SOUND, blend_with_sound, sound_weights
+
+    notes: set[str] = set()
+    sound = search and acoustic is not None and audio_of is not None \
+        and sound_weights(acoustic) is not None
+    if sound:
+        try:
+            audios = {sid: audio_of(sid) for sid in tests}
+        except (OSError, ValueError) as exc:     # PredictorError is a ValueError
+            sound = False
+            notes.add(f"no '{SOUND}' row: {exc}")
+    extra = (["search"] if search else []) + ([SOUND] if sound else []) \
+        + (["linear"] if linear else []) \
         + (["learned"] if predictor is not None and speech is not None else [])
     methods = ["random", "viseme", "dominance"] + [f"N={n}" for n in n_values] + extra \
         + ["original, smoothed"] + (["floor"] if speech is not None else []) + ["original"]
     per = {m: {} for m in methods}
-    notes: set[str] = set()
     mp = mouth_points(model.scheme, model.n_points)
     for i, sid in enumerate(tests):
         rep.step(i / len(tests), f"evaluating {sid}")
@@ -349,6 +366,8 @@ def evaluate(codebook, model, *, project_dir=None, n_values: Sequence[int] = (1,
             if {e.sentence for c in res.choices for e in c.examples} - train:
                 raise EvaluationError(f"{sid}: the search used non-training sentences")
             runs["search"] = res.params
+            if sound:
+                runs[SOUND] = blend_with_sound(res, cb, acoustic, audios[sid]).params
         from core.synthesis.learned import synthesize_learned
 
         for name, pred in (("linear", lin), ("learned", predictor)):
@@ -413,6 +432,11 @@ def evaluate_project(project_dir, **kwargs) -> Evaluation:
         raise EvaluationError(str(exc)) from None
     if "predictor" not in kwargs:
         kwargs["predictor"], why = project_predictor(project_dir, inputs.codebook)
+    if "acoustic" not in kwargs and getattr(inputs.codebook, "speech", None) is not None:
+        from core.synthesis.acoustic import project_acoustic, sentence_audio
+
+        kwargs["acoustic"], _ = project_acoustic(project_dir, inputs.codebook)
+        kwargs["audio_of"] = sentence_audio(project_dir)
     ev = evaluate(inputs.codebook, inputs.model, project_dir=Path(project_dir), **kwargs)
     if kwargs.get("predictor") is None and why:
         ev.notes.append(why)

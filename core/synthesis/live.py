@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from core.synthesis.acoustic import (DELTA, HOP, RATE, WIN, AcousticFeatures, SMOOTH, _deltas,
-                                     _mfcc)
+from core.synthesis.acoustic_features import (DELTA, HOP, RATE, SMOOTH, WIN, AcousticFeatures,
+                                              _deltas, _mfcc)
 
 __all__ = ["LiveFace", "LiveFrame"]
 

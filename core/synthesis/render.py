@@ -28,6 +28,7 @@ from core.media.atomic import atomic_open
 from core.media.progress import CancelFn, ProgressFn, Reporter
 from core.shape.align import Similarity
 from core.synthesis.composite import feather_alpha
+from core.synthesis.sound_blend import RECORDED, with_recorded_sound
 
 __all__ = ["RenderError", "pose_track", "render_frames", "render_video", "write_png_frames",
            "write_trajectory_csv", "background_frames", "utterance_phones", "make_video",
@@ -334,6 +335,7 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
                smoothing="gcv", csv_path=None, background=None, backdrop: str | None = None,
                on_black: bool = False, feather: float = 3.0, render_as=None,
                method: str = "unit", selection: str = "search", renderer: str = "mouth",
+               sound_blend: bool = True,
                progress: ProgressFn | None = None, cancel: CancelFn | None = None) -> dict:
     """End to end: input (see :func:`utterance_phones`) -> synthesis -> mp4 with its audio.
 
@@ -343,7 +345,9 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
     only the speech region, with the talker's recorded mouth samples (a new face: its model's
     pixels), ``mouth-model`` the region with the model's pixels, ``whole-face`` the whole face
     as before (:mod:`core.synthesis.mouth_render`); on black or into a ``background`` file,
-    always the whole face.
+    always the whole face. ``sound_blend``: the search's face for a recording (``audio`` with its
+    transcript or phones) is blended with what the project's acoustic predictor hears in it
+    (:mod:`core.synthesis.sound_blend`); False: the phones alone.
 
     ``project_dir`` holds ``codebook.npz`` and its model (:func:`core.synthesis.sources.
     synthesis_inputs`: a sample folder's ``model.npz``, or the stored model a talker's codebook
@@ -392,6 +396,13 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
         res = synthesize(cb, segs, method=method, selection=selection, n_best=n_best,
                          context=context, smoothing=smoothing,
                          fps=float(cb.settings.get("fps", 25.0)), predictor=predictor)
+        sound_note = None
+        if sound_blend and source in RECORDED and method == "unit" and selection == "search":
+            from core.synthesis.acoustic import project_acoustic
+
+            acoustic, why = project_acoustic(project, cb)
+            res, sound_note = with_recorded_sound(res, cb, acoustic, sound, source,
+                                                  acoustic_why=why)
         t["synth"] = time.perf_counter()
         info, res, used, how, extra_notes = composite_video(
             project, inputs, model, res, out_mp4, sound, bg=bg, scene=scene, backdrop=backdrop,
@@ -405,7 +416,8 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
     return {"output": str(out_mp4), "source": source, "frames": info.n_frames, "fps": info.fps,
             "duration": round(res.duration, 3), "audio": info.has_audio,
             "phones": " ".join(s.phone for s in segs),
-            "notes": inputs.notes + res.notes + extra_notes, "renderer": how,
+            "notes": inputs.notes + res.notes + extra_notes + ([sound_note] if sound_note else []),
+            "renderer": how,
             "fallbacks": [{"target": c.target, "used": c.used} for c in res.choices
                           if c.used != c.target],
             "settings": res.settings, "csv": None if csv_path is None else str(csv_path),

@@ -139,7 +139,8 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int | None = No
                       smoothing="gcv", gamma: float | None = None, fps: float | None = None,
                       size=None, workdir=None, composite: dict | None = None, progress=None,
                       cancel=None, method: str = "unit", selection: str = "search",
-                      predictor=None) -> Utterance:
+                      predictor=None, sound_blend: bool = False, acoustic=None,
+                      acoustic_why: str | None = None) -> Utterance:
     """Input -> phones -> parameters (Section 4) -> frames, off the GUI thread (no Qt).
 
     ``request``: ``{"mode": "text", "text", "lts"}``, ``{"mode": "phones", "phones", "audio"}``,
@@ -154,7 +155,9 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int | None = No
     renders the face on black. ``composite["renderer"]``: ``mouth`` (default: only the speech
     region, with the talker's recorded mouth samples), ``mouth-model`` or ``whole-face``
     (:mod:`core.synthesis.mouth_render`). ``method``, ``selection``, ``predictor``:
-    :func:`core.synthesis.methods.synthesize`.
+    :func:`core.synthesis.methods.synthesize`. ``sound_blend``: a recording's search result is
+    blended with what the ``acoustic`` predictor hears in it (``acoustic_why``: why there is
+    none; :func:`core.synthesis.sound_blend.with_recorded_sound`).
     """
     from core.media.progress import Reporter
     from core.synthesis.render import render_frames
@@ -180,6 +183,13 @@ def compute_utterance(request: dict, codebook, model, *, n_best: int | None = No
         res = synthesize(cb, segs, method=method, selection=selection, n_best=n_best,
                          context=context, smoothing=smoothing, fps=fps,
                          exclude_sentences=(sid,) if sid else (), predictor=predictor)
+        if sound_blend:
+            from core.synthesis.sound_blend import with_recorded_sound
+
+            res, note = with_recorded_sound(res, cb, acoustic, audio, source, method=method,
+                                            selection=selection, acoustic_why=acoustic_why)
+            if note:
+                res = dataclasses.replace(res, notes=list(res.notes) + [note])
     if len(res) == 0:
         raise SynthError("the utterance is shorter than one frame")
     end = 0.9 if video else 0.97

@@ -138,6 +138,11 @@ def _report_trained(args, pred, path) -> int:
           f"trained on {info['sentences']} sentences ({info['frames']} frames) in "
           f"{info['train_seconds']:.0f} s, {info['epochs']} epochs, validation error "
           f"{info['best_validation_mse']:.4f}")
+    snd = info.get("sound")
+    if snd and snd.get("sentences"):
+        print(f"a recording's search face blends it {snd['speech']:g} in phones and "
+              f"{snd['silence']:g} in silence (chosen on {snd['sentences']} held-back training "
+              f"sentences: speech error {snd['mse_phones_only']:.4f} -> {snd['mse']:.4f})")
     return 0
 
 
@@ -183,6 +188,10 @@ def add_synth(sub) -> None:
                     help="unit selection: plan the whole sentence (search, default: target and "
                          "join costs, contiguous recorded units preferred) or the paper's "
                          "phone-by-phone choice (Eq. 5)")
+    sy.add_argument("--no-sound-blend", action="store_true",
+                    help="with --audio and its words or phones: the search's face from the "
+                         "phones alone, not blended with what the acoustic predictor hears in "
+                         "the recording (the default when the project has one)")
     sy.add_argument("--n", type=int, help="N best examples (search: paths) blended "
                     "(default 3 phone by phone, 5 paths for the search)")
     sy.add_argument("--context", type=int, help="context width C of Eq. 5 (default 1 phone by "
@@ -275,7 +284,8 @@ def cmd_synth(args) -> int:
                              background=args.background, backdrop=args.backdrop,
                              on_black=args.on_black, feather=args.feather,
                              method=args.method, selection=args.selection,
-                             renderer=args.renderer, progress=progress_bar(args))
+                             renderer=args.renderer, sound_blend=not args.no_sound_blend,
+                             progress=progress_bar(args))
     except _synth_errors() as exc:
         raise CommandError(str(exc)) from None
     return _print_summary(args, summary, f"the face on {summary['composited_into']}", True)
@@ -307,9 +317,10 @@ def _synth_audio_only(args) -> int:
 def add_acoustic(sub) -> None:
     """``workbench acoustic``."""
     ac = sub.add_parser("acoustic", help="train the acoustic predictor (speech features to the "
-                        "talker's speech parameters, for synth --audio without words and "
-                        "workbench live) on the codebook's training sentences and their "
-                        "recordings; stored as PROJECT/acoustic.npz")
+                        "talker's speech parameters, for synth --audio without words, "
+                        "workbench live, and to blend the search with a recording's sound) "
+                        "on the codebook's training sentences and their recordings; stored "
+                        "as PROJECT/acoustic.npz")
     ac.add_argument("project", help="a project folder with codebook.npz and the recordings")
     ac.add_argument("--epochs", type=int, default=40)
     ac.add_argument("--seed", type=int, default=0)
@@ -402,7 +413,7 @@ def cmd_eval(args) -> int:
     print(ev.table())
     measures = [m for m in ("rmse", "r", "lm", "dtw", "r_open", "lip_shape")
                 if all(m in r for r in ev.rows.values())]
-    for name in [f"N={n}" for n in args.n] + [m for m in ("search", "learned")
+    for name in [f"N={n}" for n in args.n] + [m for m in ("search", "search + sound", "learned")
                                               if m in ev.rows]:
         lost = [f"{b} on {m}" for b in ("random", "viseme", "dominance", "linear")
                 if b in ev.rows for m in measures if not ev.beats(name, b, m)]

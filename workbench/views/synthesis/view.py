@@ -487,6 +487,7 @@ class SynthView(QtWidgets.QWidget):
             if settings.get("backdrop") == "talker" and self.can_composite() else None
         method, selection = self.method_picker.choice()
         predictor = self.predictor
+        acoustic, acoustic_why = self.any_speech.predictor, self.any_speech.why
 
         def run(progress, cancel):
             utt = compute_utterance(request, cb, model, n_best=settings["n_best"],
@@ -494,7 +495,8 @@ class SynthView(QtWidgets.QWidget):
                                     smoothing=settings["smoothing"], fps=fps, size=size,
                                     workdir=workdir, composite=composite, progress=progress,
                                     cancel=cancel, method=method, selection=selection,
-                                    predictor=predictor)
+                                    predictor=predictor, sound_blend=True, acoustic=acoustic,
+                                    acoustic_why=acoustic_why)
             utt.codebook = base
             utt.face_frames, utt.face_name = None, None
             if face is not None:
