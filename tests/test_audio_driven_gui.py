@@ -105,6 +105,12 @@ def test_audio_without_words_trains_the_acoustic_predictor_from_the_tab(qtbot, v
     # a transcript turns the route off: forced alignment as before
     qtbot.keyClicks(ip.transcript_edit, "words")
     assert not ip.route_combo.isEnabled()
+    # with the predictor, a held-out sentence's face is blended with its recorded sound
+    ip.set_mode("heldout")
+    utt = _synthesise(qtbot, view)
+    w = ip.acoustic.info["sound"]
+    assert utt.result.settings["sound"] == {"speech": w["speech"], "silence": w["silence"]}
+    assert "blended with the recording's sound" in view.notes_label.text()
 
 
 def test_audio_without_words_by_the_phones_heard(qtbot, view):
