@@ -134,3 +134,12 @@ def test_held_out_sentences_in_the_codebook_are_refused(sample):
     with pytest.raises(EvaluationError, match="no held-out"):
         evaluate(dataclasses.replace(cb, splits=["train"] * len(cb.splits)),
                  FaceModel.load(d / "model.npz"))
+
+
+def test_length_mismatches_are_one_note_not_one_per_sentence():
+    from core.synthesis.evaluation import _length_note
+
+    note = _length_note({"b2": (75, 74), "a1": (75, 74), "c3": (80, 82)}, 39)
+    assert note.startswith("3 of 39 held-out sentences:")
+    assert "differ by -1, +2 frames" in note
+    assert "e.g. a1: 75 original frames, synthesis 74" in note

@@ -269,10 +269,13 @@ class Evaluation:
                 ("open_err", "open_err"), ("lip_shape", "lip_shape"),
                 ("lip_bilabial", "lip_PBM")]
         w = max(len(m) for m in self.rows) + 2
-        lines = [f"{'method':<{w}}" + "".join(f"{h:>9}" for _, h in cols)]
+        width = {k: max(9, len(h) + 1) for k, h in cols}
+        digits = {"lip_shape": 4}       # its goal and the floor differ in the fourth place
+        lines = [f"{'method':<{w}}" + "".join(f"{h:>{width[k]}}" for k, h in cols)]
         for m, row in self.rows.items():
             lines.append(f"{m:<{w}}" + "".join(
-                f"{row[k]:>9.3f}" if math.isfinite(row[k]) else f"{'-':>9}" for k, _ in cols))
+                f"{row[k]:>{width[k]}.{digits.get(k, 3)}f}" if math.isfinite(row[k])
+                else f"{'-':>{width[k]}}" for k, _ in cols))
         return "\n".join(lines)
 
 
@@ -284,6 +287,17 @@ def _segments_of(codebook, sid: str, project: Path | None, entry: dict | None):
         if path.exists():
             return list(read_textgrid(path).phones)
     return list(codebook.alignments[sid].phones)
+
+
+def _length_note(lengths: dict, n_tests: int) -> str:
+    """One note for the held-out sentences whose synthesis (the phones' span) and tracked
+    original differ in length: ``lengths`` sid -> (original frames, synthesis frames)."""
+    diffs = sorted({s - o for o, s in lengths.values()})
+    sid, (o, s) = next(iter(sorted(lengths.items())))
+    return (f"{len(lengths)} of {n_tests} held-out sentences: the synthesis (the phones' span) "
+            f"and the tracked original differ by {', '.join(f'{d:+d}' for d in diffs)} "
+            f"frames, each compared over the shorter (e.g. {sid}: {o} original frames, "
+            f"synthesis {s})")
 
 
 def evaluate(codebook, model, *, project_dir=None, n_values: Sequence[int] = (1, 3, 5),
@@ -338,7 +352,7 @@ def evaluate(codebook, model, *, project_dir=None, n_values: Sequence[int] = (1,
         + (["learned"] if predictor is not None and speech is not None else [])
     methods = ["random", "viseme", "dominance"] + [f"N={n}" for n in n_values] + extra \
         + ["original, smoothed"] + (["floor"] if speech is not None else []) + ["original"]
-    per = {m: {} for m in methods}
+    per, lengths = {m: {} for m in methods}, {}
     mp = mouth_points(model.scheme, model.n_points)
     for i, sid in enumerate(tests):
         rep.step(i / len(tests), f"evaluating {sid}")
@@ -382,8 +396,7 @@ def evaluate(codebook, model, *, project_dir=None, n_values: Sequence[int] = (1,
         runs["original"] = orig
         m = min(len(orig), *(len(v) for v in runs.values()))
         if any(len(v) != len(orig) for v in runs.values()):
-            notes.add(f"{sid}: {len(orig)} original frames, synthesis "
-                      f"{len(runs['viseme'])}; compared over {m}")
+            lengths[sid] = (len(orig), len(runs["viseme"]))
         lm_o = landmark_track(model, orig[:m, :cb.n_shape], poses[:m])
         truth = None
         if project is not None and sid in entries and entries[sid].get("truth"):
@@ -406,6 +419,8 @@ def evaluate(codebook, model, *, project_dir=None, n_values: Sequence[int] = (1,
                       if any(math.isfinite(per[name][s][k]) for s in tests) else math.nan
                       for k in METRICS}
     rep.step(1.0, "done")
+    if lengths:
+        notes.add(_length_note(lengths, len(tests)))
     if predictor is None and speech is not None:
         notes.add("no learned predictor in the project: no 'learned' row "
                   "(workbench predictor PROJECT trains one)")
