@@ -311,6 +311,40 @@ def test_design_render_with_cancel_and_a_dscqs_session(qtbot, make_view, proj):
     assert _order(view.project, "pair", "eve") == [[a.stimulus, b.stimulus]]
 
 
+def test_a_naturalness_test_may_add_the_search_and_the_learned_predictor(qtbot, make_view,
+                                                                          proj):
+    view = make_view(proj)
+    form = view.form
+    form.set_values(design="naturalness")
+    items = {form.condition_list.item(i).text(): form.condition_list.item(i)
+             for i in range(form.condition_list.count())}
+    assert list(items) == list(NAT_CONDITIONS) + ["search", "learned"]
+    assert form.conditions() == list(NAT_CONDITIONS)      # the paper's test by default
+    assert "predictor" in items["learned"].toolTip()
+    for c in ("random", "N=1", "N=5"):
+        items[c].setCheckState(QtCore.Qt.CheckState.Unchecked)
+    items["search"].setCheckState(QtCore.Qt.CheckState.Checked)
+    form.set_values(name="searched", sentences=["s052"], seed=2)
+    assert form.conditions() == ["N=3", "original", "search"]
+    qtbot.mouseClick(form.create_button, LEFT)
+    assert not view.message.isVisible(), view.message.text()
+    with qtbot.waitSignal(view.renderFinished, timeout=60000) as sig:
+        qtbot.mouseClick(view.design_panel.render_button, LEFT)
+    assert sig.args[0] == "searched" and sig.args[1]["rendered"] == 3
+    qtbot.waitUntil(lambda: not view.busy(), timeout=WAIT_MS)
+    stims = view.project.stimuli("searched")
+    assert sorted(s.condition for s in stims) == ["N=3", "original", "search"]
+
+    # the learned condition without a trained predictor: the render says what to do
+    assert not (proj / "predictor.npz").exists()
+    form.set_values(name="net", sentences=["s052"], conditions=["N=3", "learned"])
+    qtbot.mouseClick(form.create_button, LEFT)
+    with qtbot.waitSignal(view.renderFailed, timeout=60000) as sig:
+        qtbot.mouseClick(view.design_panel.render_button, LEFT)
+    assert "workbench predictor" in sig.args[0]
+    assert "Rendering failed" in view.message.text() and view.message.isVisible()
+
+
 # ----------------------------------------------------------------------------- results
 def test_results_panel_tables_and_plot_equal_build_report(qtbot, make_view, proj, tmp_path):
     with Project.open(proj) as p:                     # known ratings of three viewers

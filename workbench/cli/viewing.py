@@ -30,7 +30,8 @@ def add_viewing_test(sub) -> None:
                    help="held-out sentences to show (default all, or --count of them)")
     c.add_argument("--count", type=int, help="draw this many held-out sentences (with --seed)")
     c.add_argument("--conditions", nargs="+", metavar="C",
-                   help="override the design's conditions (naturalness: random, N=k, original)")
+                   help="override the design's conditions (naturalness: random, N=k, original, "
+                        "search, learned)")
     c.add_argument("--audio", choices=("original", "festival"), default="original",
                    help="the sentence's own recorded sound (default, as the paper) or "
                         "Festival speaking its words (every condition on Festival's timing)")

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from PySide6 import QtCore, QtWidgets
 
-from core.viewing.design import AUDIO, DESIGN_CONDITIONS, FACES, TestDesign
+from core.viewing.design import AUDIO, DESIGN_CONDITIONS, EXTRA_CONDITIONS, FACES, TestDesign
 from workbench.jobs import JobBar
 
 __all__ = ["TestList", "DesignForm", "DesignPanel"]
@@ -18,6 +18,9 @@ _DESIGN_LABELS = {"naturalness": "naturalness (Section 5.2: random, N = 1, 3, 5,
                   "dscqs": "paired DSCQS (Section 5.1: unsmoothed vs smoothed)"}
 _AUDIO_LABELS = {"original": "the sentence's own recording", "festival": "Festival's voice"}
 _FACE_LABELS = {"black": "the face on black", "video": "in the talker's video"}
+_CONDITION_TIPS = {"search": "unit selection over the whole sentence (the default synthesiser)",
+                   "learned": "the learned sliding-window predictor (needs the project's "
+                              "predictor: Train predictor in the Synthesis view)"}
 
 
 class TestList(QtWidgets.QTableWidget):
@@ -165,9 +168,12 @@ class DesignForm(QtWidgets.QWidget):
                 if self.sentence_list.item(i).checkState() == _CHECKED]
 
     def _fill_conditions(self) -> None:
+        """The design's conditions, checked; a naturalness test may add the sentence-level
+        search and the learned predictor (unchecked: the paper's test has neither)."""
         d = self.design_combo.currentData()
         self.condition_list.clear()
-        for c in DESIGN_CONDITIONS[d]:
+        extra = EXTRA_CONDITIONS if d == "naturalness" else ()
+        for c in DESIGN_CONDITIONS[d] + extra:
             it = QtWidgets.QListWidgetItem(c)
             flags = it.flags()
             if d == "dscqs":   # a pair: both, always
@@ -175,7 +181,9 @@ class DesignForm(QtWidgets.QWidget):
             else:
                 flags |= QtCore.Qt.ItemFlag.ItemIsUserCheckable
             it.setFlags(flags)
-            it.setCheckState(_CHECKED)
+            it.setCheckState(_UNCHECKED if c in extra else _CHECKED)
+            if c in _CONDITION_TIPS:
+                it.setToolTip(_CONDITION_TIPS[c])
             self.condition_list.addItem(it)
 
     def conditions(self) -> list[str]:
