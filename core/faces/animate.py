@@ -139,12 +139,13 @@ def make_face_video(project_dir, face, out_mp4, *, text: str | None = None, phon
                     mouth_scale: bool = False, match_opening: bool = False,
                     backdrop: str = "auto", feather: float = 3.0,
                     progress: ProgressFn | None = None, cancel: CancelFn | None = None,
-                    renderer: str = "mouth") -> dict:
+                    renderer: str = "mouth", sound_blend: bool = True) -> dict:
     """End to end for a target face: the input (:func:`core.synthesis.utterance_phones`) ->
     the talker's synthesis (the project's codebook) -> ``face`` (a stored face's name, or a
     :class:`TargetFace`) speaking it in its own picture -> an H.264 mp4 with the audio
-    (:func:`core.synthesis.make_video` with ``render_as``). Returns its summary, with the
-    face's."""
+    (:func:`core.synthesis.make_video` with ``render_as``; ``sound_blend`` as there: the
+    talker's own recording blends the face with what its sound says). Returns its summary,
+    with the face's."""
     from core.synthesis.render import make_video
 
     project = Path(project_dir)
@@ -169,7 +170,7 @@ def make_face_video(project_dir, face, out_mp4, *, text: str | None = None, phon
     out = make_video(project, out_mp4, text=text, phones=phones, audio=audio,
                      transcript=transcript, n_best=n_best, context=context, smoothing=smoothing,
                      csv_path=csv_path, feather=feather, render_as=render_as,
-                     renderer=renderer,
+                     renderer=renderer, sound_blend=sound_blend,
                      progress=progress, cancel=cancel)
     f, d, kind = made["face"], made["model"].metadata["displaced"], made["backdrop"].kind
     out.update({"notes": out["notes"] + list(f.settings.get("notes", [])),

@@ -363,6 +363,7 @@ def _synth_face(args) -> int:
                                   match_opening=args.match_opening,
                                   backdrop=args.face_backdrop,
                                   feather=args.feather, renderer=args.renderer,
+                                  sound_blend=not args.no_sound_blend,
                                   progress=progress_bar(args))
     except _synth_errors() as exc:
         raise CommandError(str(exc)) from None
