@@ -38,6 +38,10 @@ def test_the_watcher_says_what_changed_whoever_wrote_it(tmp_path):
         assert w.poll() == {"landmarks"}                   # this connection's own commit
         (d / "codebook.npz").write_bytes(b"x")             # the codebook is a file
         assert w.poll() == {"codebook"}
+        (d / "acoustic.npz").write_bytes(b"y")             # a predictor: not the codebook
+        assert w.poll() == {"predictors"}
+        (d / "predictor.npz").write_bytes(b"z")
+        assert w.poll() == {"predictors"}
         other.add_face("f", {"mean": np.zeros(3)})
         other.add_viewing_test("t", "dscqs", {"design": {}},
                                [StimulusRow("v01", "smoothed", "s1", "viewing/t/v01.mp4")])
@@ -167,3 +171,27 @@ def test_a_model_trained_elsewhere_becomes_current(qtbot, open_window, sample_st
         row = other.add_model(load_model(d / "model.npz"), "retrained-elsewhere")
     qtbot.waitUntil(lambda: s.model_row is not None and s.model_row.id == row.id, timeout=5000)
     assert seen and s.model is not None and (before is None or before.id != row.id)
+
+
+def test_a_predictor_trained_elsewhere_is_used_and_the_utterance_stays(qtbot, open_window,
+                                                                       sample_store, tmp_path):
+    d = tmp_path / "proj"
+    shutil.copytree(sample_store, d, ignore=shutil.ignore_patterns("project.sqlite-*",
+                                                                   "acoustic.npz"))
+    win = open_window(d)
+    win.show_view("Synthesis")
+    synth = win.views["Synthesis"]
+    ip = synth.input_panel
+    assert synth.any_speech.predictor is None
+    ip.set_mode("heldout")
+    with qtbot.waitSignal(synth.synthesisFinished, timeout=120000):
+        qtbot.mouseClick(synth.synth_button, LEFT)
+    shown = synth.utterance
+    assert shown is not None
+    r = subprocess.run([sys.executable, "-m", "workbench", "acoustic", str(d), "--epochs", "2",
+                        "-q"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    # the window polls each second: the predictor is read, no Reload, nothing dropped
+    qtbot.waitUntil(lambda: synth.any_speech.predictor is not None, timeout=5000)
+    assert synth.utterance is shown and synth.any_speech.why is None
+    assert synth.any_speech.live.predictor is synth.any_speech.predictor

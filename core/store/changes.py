@@ -3,14 +3,16 @@ window can notice writes made by its own jobs *and* by other processes (the comm
 
 :class:`ChangeWatcher` first compares a gate -- SQLite's ``PRAGMA data_version`` (changes when
 another connection commits), this connection's ``total_changes`` (its own commits) and the
-stat of ``PROJECT/codebook.npz`` and ``PROJECT/predictor.npz`` (the synthesis codebook and
-the learned predictor are files; the predictor counts as the ``codebook`` kind). While the gate holds, a
-poll costs one PRAGMA and one ``stat``; when it moves, a few aggregate queries (counts, max
-ids and times, all on small tables or indexes) say which kinds changed:
+stat of ``PROJECT/codebook.npz``, ``PROJECT/predictor.npz`` and ``PROJECT/acoustic.npz`` (the
+synthesis codebook and the two trained predictors are files). While the gate holds, a poll
+costs one PRAGMA and three ``stat``; when it moves, a few aggregate queries (counts, max ids
+and times, all on small tables or indexes) say which kinds changed:
 
 ``media``, ``landmarks`` (rows added or removed: in-place edits of a frame are announced by
-the editor itself), ``model``, ``tracks``, ``codebook``, ``faces``, ``viewing_tests`` (tests,
-rendered stimuli, sessions and ratings).
+the editor itself), ``model``, ``tracks``, ``codebook``, ``predictors`` (the learned and the
+acoustic predictor: a retrained one changes no codebook, so a view need not re-read the
+codebook and drop what it shows), ``faces``, ``viewing_tests`` (tests, rendered stimuli,
+sessions and ratings).
 
 No Qt here: the workbench's session polls it on a timer and emits one signal.
 """
@@ -21,10 +23,11 @@ from pathlib import Path
 
 __all__ = ["KINDS", "ChangeWatcher", "stamps", "CODEBOOK_FILE"]
 
-KINDS = ("media", "landmarks", "model", "tracks", "codebook", "faces", "viewing_tests")
+KINDS = ("media", "landmarks", "model", "tracks", "codebook", "predictors", "faces",
+         "viewing_tests")
 CODEBOOK_FILE = "codebook.npz"
-#: the learned predictor beside it (a change counts as a change of the codebook kind).
-PREDICTOR_FILE = "predictor.npz"
+#: the trained predictors beside it (the learned one, the acoustic one): the ``predictors`` kind.
+PREDICTOR_FILES = ("predictor.npz", "acoustic.npz")
 
 _QUERIES = {
     "media": "SELECT count(*), coalesce(max(id), 0), max(added) FROM media",
@@ -62,8 +65,9 @@ def stamps(project) -> dict[str, tuple]:
     rows = project._q("SELECT id, name, n_frames, attributes FROM media ORDER BY id")
     digest = hashlib.sha1(repr(rows).encode()).hexdigest()
     out["media"] = out["media"] + (digest,)
-    out["codebook"] = out["codebook"] + _file_stamp(Path(project.directory) / CODEBOOK_FILE) \
-        + _file_stamp(Path(project.directory) / PREDICTOR_FILE)
+    d = Path(project.directory)
+    out["codebook"] = out["codebook"] + _file_stamp(d / CODEBOOK_FILE)
+    out["predictors"] = tuple(x for f in PREDICTOR_FILES for x in _file_stamp(d / f))
     return out
 
 
@@ -85,8 +89,7 @@ class ChangeWatcher:
             return (object(),)                 # unknown: always look
         version = conn.execute("PRAGMA data_version").fetchone()[0]
         return (version, conn.total_changes,
-                _file_stamp(Path(p.directory) / CODEBOOK_FILE),
-                _file_stamp(Path(p.directory) / PREDICTOR_FILE))
+                *(_file_stamp(Path(p.directory) / f) for f in (CODEBOOK_FILE,) + PREDICTOR_FILES))
 
     def poll(self) -> frozenset[str]:
         """The kinds changed since the last poll (empty: nothing, or the project is closed)."""

@@ -296,13 +296,19 @@ class SynthView(QtWidgets.QWidget):
 
     def _data_changed(self, kinds) -> None:
         """The project changed (``Session.dataChanged``): a new codebook (Build, or
-        ``workbench codebook``) is loaded, once the running job is done; new faces listed."""
+        ``workbench codebook``) is loaded, once the running job is done; a predictor trained
+        elsewhere (``workbench predictor`` / ``acoustic``) is read, keeping the utterance
+        shown; new faces listed."""
         if "codebook" in kinds and self._is_session_project():
             if self.run_bar.busy():
                 self._pending_load = True
             else:
                 self.load()
-        elif "faces" in kinds:
+            return
+        if "predictors" in kinds and self._is_session_project() and self.codebook is not None:
+            self._load_predictor()
+            self.any_speech.refresh()
+        if "faces" in kinds:
             self.list_faces()
 
     def _is_session_project(self) -> bool:
