@@ -135,7 +135,7 @@ def test_the_add_face_dialog_makes_a_face_in_the_background(qtbot, open_window, 
     image = _carphone_image(tmp_path)
     assert synth.face_picker.add_button.isEnabled()
     qtbot.mouseClick(synth.face_picker.add_button, LEFT)
-    dlg = synth.face_dialog
+    dlg = synth.faces.dialog
     assert dlg.isVisible() and not dlg.add_button.isEnabled()
     monkeypatch.setattr(QtWidgets.QFileDialog, "getOpenFileName",
                         staticmethod(lambda *a, **k: (str(image), "")))

@@ -40,7 +40,9 @@ panels that own their widgets and emit signals: :class:`~.controls.MessageBar`,
 :class:`~.inputs.InputPanel`, :class:`~.inputs.SettingsPanel`, :class:`~.controls.RunBar` (the
 one background job), :class:`~.results.ResultsPanel` (preview, Fig. 3, units),
 :class:`~.export.ExportBar`, and the clock :class:`~.playback.Playback`; loading the codebook and
-model is :mod:`workbench.views.synthesis.loading`.
+model is :mod:`workbench.views.synthesis.loading`; the Face selector's wiring to the store is
+:class:`~.face_wiring.FaceWiring` (``view.faces``), the acoustic predictor's and Live's
+:class:`~.any_speech.AnySpeech` (``view.any_speech``).
 """
 from __future__ import annotations
 
@@ -57,6 +59,7 @@ from workbench.views.synthesis import loading
 from workbench.views.synthesis.any_speech import AnySpeech
 from workbench.views.synthesis.controls import MessageBar, RunBar
 from workbench.views.synthesis.export import ExportBar, ask_target, export_work
+from workbench.views.synthesis.face_wiring import FaceWiring
 from workbench.views.synthesis.faces import FacePicker, face_frames
 from workbench.views.synthesis.inputs import InputPanel, SettingsPanel
 from workbench.views.synthesis.loading import MODEL_FILE, NO_PROJECT_TEXT, NotReady
@@ -174,7 +177,6 @@ class SynthView(QtWidgets.QWidget):
         lay.addWidget(self.content, 1)
         self.content.setEnabled(False)
 
-        self.face_picker.addClicked.connect(lambda: self.add_face_dialog())
         self.method_picker.trainClicked.connect(lambda: self.train_predictor())
         self.method_picker.changed.connect(self._method_changed)
         self._method_changed()
@@ -186,8 +188,6 @@ class SynthView(QtWidgets.QWidget):
         self.run_bar.failed.connect(self._job_failed)
         self.run_bar.cancelled.connect(self._job_cancelled)
         self.run_bar.finished.connect(lambda _kind: self._update_buttons())
-        self.face_picker.faceChanged.connect(lambda _name: self._face_changed())
-        self.face_picker.optionsChanged.connect(self._face_changed)
         self.results.playClicked.connect(self.toggle_play)
         self.results.scrubbed.connect(self.seek)
         self.results.parameterPicked.connect(self.set_parameter)
@@ -195,6 +195,7 @@ class SynthView(QtWidgets.QWidget):
         self.export_bar.exportClicked.connect(lambda kind: self._export(kind, None))
         self.preview.audio_label.setText(self._audio_device_text())
         self._update_buttons()
+        self.faces = FaceWiring(self)         # new faces (core.faces)
         self.any_speech = AnySpeech(self)     # Live mode, the acoustic predictor (issue 24)
 
     def _audio_device_text(self) -> str:
@@ -230,7 +231,7 @@ class SynthView(QtWidgets.QWidget):
         self.input_panel.set_heldout([(s, loading.sentence_text(self._manifest, cb, s))
                                       for s, sp in zip(cb.sentences, cb.splits) if sp == "test"])
         self.codebookChanged.emit(cb)
-        self.list_faces()
+        self.faces.list()
         self._load_predictor()
         return self._resolve_model()
 
@@ -309,7 +310,7 @@ class SynthView(QtWidgets.QWidget):
             self._load_predictor()
             self.any_speech.refresh()
         if "faces" in kinds:
-            self.list_faces()
+            self.faces.list()
 
     def _is_session_project(self) -> bool:
         p = self.session.project
@@ -320,26 +321,6 @@ class SynthView(QtWidgets.QWidget):
         if self._pending_load and not self.run_bar.busy():
             self._pending_load = False
             self.load()
-
-    def add_face_dialog(self):
-        """The Add face... dialog (kept as ``face_dialog``): a new face from an image or a
-        video, made in the background; the Face selector lists it when it is stored."""
-        from workbench.views.synthesis.add_face import AddFaceDialog
-
-        store = self._store()
-        if store is None or self.model is None:
-            self._error("Adding a face needs a project with a codebook and its model")
-            return None
-        dlg = AddFaceDialog(store.directory, self.model, self)
-        dlg.added.connect(self._face_added)
-        dlg.open()
-        self.face_dialog = dlg
-        return dlg
-
-    def _face_added(self, name: str) -> None:
-        self.list_faces()
-        self.session.poll_changes()
-        self._say(f"Added the face {name}: choose it in the Face selector")
 
     def _not_ready(self, text: str) -> bool:
         self._show_message(text)
@@ -367,65 +348,6 @@ class SynthView(QtWidgets.QWidget):
                                           or self.model_source != MODEL_FILE):
             self.model = None
             self._resolve_model()
-
-    # ------------------------------------------------------------------ faces
-    def _store(self):
-        """The session's project store when it is this view's project, else None."""
-        p = self.session.project
-        if p is None or self.directory is None or not hasattr(p, "faces"):
-            return None
-        return p if Path(p.directory).resolve() == self.directory.resolve() else None
-
-    def list_faces(self) -> list[str]:
-        """Offer the project's stored faces in the Face selector; their names."""
-        store = self._store()
-        try:
-            names = [f.name for f in store.faces()] if store is not None else []
-        except Exception as exc:                       # an old or damaged store: a message
-            self._error(f"Cannot list the faces: {error_text(exc)}")
-            names = []
-        self.face_picker.set_faces(names, "No stored faces: Add face... makes one from a photo "
-                                          "or a video")
-        return names
-
-    def _chosen_face(self):
-        """The chosen :class:`core.faces.TargetFace` (None: the talker only); raises with a
-        message if it cannot be read."""
-        name = self.face_picker.face()
-        if not name:
-            return None
-        from core.faces import load_face
-
-        store = self._store()
-        if store is None:
-            raise ValueError("faces live in a project store; open the project")
-        return load_face(store, name)
-
-    def _face_changed(self) -> None:
-        """Render the newly chosen face for the current utterance (a "face" job)."""
-        utt = self.utterance
-        if utt is None:
-            return
-        if self.run_bar.busy():
-            self._say("Busy: the face changes with the next synthesis")
-            return
-        try:
-            face = self._chosen_face()
-        except Exception as exc:
-            self._error(f"Cannot use the face: {error_text(exc)}")
-            return
-        if face is None:
-            utt.face_frames, utt.face_name = None, None
-            self.results.set_face(utt)
-            self.show_frame(self.frame)
-            return
-        model, opts = self.model, self.face_picker.options()
-
-        def run(progress, cancel):
-            return utt, face.name, face_frames(model, face, utt.result, opts, progress, cancel)
-
-        self.run_bar.start("face", run)
-        self._say(f"Rendering face {face.name}...")
 
     def parameter_names(self) -> list[str]:
         """'p1'..'pk' (shape) then 'q1'..'ql' (appearance)."""
@@ -481,7 +403,7 @@ class SynthView(QtWidgets.QWidget):
         self._counter += 1
         workdir = Path(self._tmp.name) / f"utt{self._counter:04d}"
         try:
-            face = self._chosen_face()
+            face = self.faces.chosen()
         except Exception as exc:
             self._error(f"Cannot use the face: {error_text(exc)}")
             return False
@@ -538,13 +460,7 @@ class SynthView(QtWidgets.QWidget):
                       f"s, {len(result.result.choices)} phones) from {result.source}")
             self.synthesisFinished.emit(result)
         elif kind == "face":
-            utt, name, frames = result
-            if utt is self.utterance:
-                utt.face_frames, utt.face_name = frames, name
-                self.results.set_face(utt)
-                self.show_frame(self.frame)
-                self._say(f"Face {name}: {len(frames)} frames")
-                self.faceRendered.emit(name)
+            self.faces.job_done(result)
         elif kind == "acoustic":
             self.any_speech.job_done(result)
         elif kind == "predictor":
