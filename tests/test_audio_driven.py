@@ -54,7 +54,7 @@ def test_silence_is_refused_with_a_reason():
 
 
 def test_a_slice_of_the_signal_gives_the_whole_signals_feature_frames(speech):
-    from core.synthesis.acoustic import HOP, WIN, _mfcc, features
+    from core.synthesis.acoustic_features import HOP, WIN, _mfcc, features
 
     whole = _mfcc(speech)
     k0, k1 = 37, 61

@@ -30,9 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from core.media.progress import CancelFn, ProgressFn, Reporter
-from core.synthesis.acoustic_features import (AHEAD, DELTA, HOP, N_MELS, N_MFCC,  # noqa: F401
-                                              PAST, RATE, SMOOTH, WIN, AcousticFeatures,
-                                              _deltas, _mfcc, features, load_audio16k,
+from core.synthesis.acoustic_features import (AHEAD, HOP, PAST, RATE, SMOOTH, WIN,
+                                              AcousticFeatures, features, load_audio16k,
                                               predict_acoustic)
 
 __all__ = ["AcousticFeatures", "features", "train_acoustic", "synthesize_acoustic",

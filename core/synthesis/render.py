@@ -28,7 +28,7 @@ from core.media.atomic import atomic_open
 from core.media.progress import CancelFn, ProgressFn, Reporter
 from core.shape.align import Similarity
 from core.synthesis.composite import feather_alpha
-from core.synthesis.sound_blend import RECORDED, with_recorded_sound
+from core.synthesis.sound_blend import blends_sound, with_recorded_sound
 
 __all__ = ["RenderError", "pose_track", "render_frames", "render_video", "write_png_frames",
            "write_trajectory_csv", "background_frames", "utterance_phones", "make_video",
@@ -397,11 +397,12 @@ def make_video(project_dir, out_mp4, *, text: str | None = None, phones=None, au
                          context=context, smoothing=smoothing,
                          fps=float(cb.settings.get("fps", 25.0)), predictor=predictor)
         sound_note = None
-        if sound_blend and source in RECORDED and method == "unit" and selection == "search":
-            from core.synthesis.acoustic import project_acoustic
+        if sound_blend and blends_sound(sound, source, method, selection):
+            from core.synthesis.acoustic import project_acoustic     # read only when it blends
 
             acoustic, why = project_acoustic(project, cb)
             res, sound_note = with_recorded_sound(res, cb, acoustic, sound, source,
+                                                  method=method, selection=selection,
                                                   acoustic_why=why)
         t["synth"] = time.perf_counter()
         info, res, used, how, extra_notes = composite_video(

@@ -31,8 +31,8 @@ import dataclasses
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-__all__ = ["blend_with_sound", "with_recorded_sound", "choose_weights", "sound_weights",
-           "frame_in_silence", "SPEECH_WEIGHTS", "SILENCE_WEIGHTS", "SPREAD", "ROW", "RECORDED"]
+__all__ = ["blend_with_sound", "with_recorded_sound", "blends_sound", "choose_weights",
+           "sound_weights", "frame_in_silence", "SPEECH_WEIGHTS", "SILENCE_WEIGHTS", "SPREAD", "ROW", "RECORDED"]
 
 #: candidate weights of the sound inside phones and in silence.
 SPEECH_WEIGHTS = (0.0, 0.125, 0.25, 0.375, 0.5)
@@ -141,6 +141,13 @@ def choose_weights(codebook, acoustic, audio_of, sentences, *, fps: float = 25.0
 RECORDED = ("forced alignment", "phone file", "held-out")
 
 
+def blends_sound(audio, source: str, method: str = "unit", selection: str = "search") -> bool:
+    """Whether a synthesis is blended with its soundtrack: the search's, of a recording
+    (:data:`RECORDED` sources) whose ``audio`` is there."""
+    return audio is not None and source in RECORDED and method == "unit" \
+        and selection == "search"
+
+
 def with_recorded_sound(result, codebook, acoustic, audio, source: str, *,
                         method: str = "unit", selection: str = "search",
                         acoustic_why: str | None = None):
@@ -148,7 +155,7 @@ def with_recorded_sound(result, codebook, acoustic, audio, source: str, *,
     soundtrack ``audio`` (:func:`blend_with_sound`) when the utterance's phones came from a
     recording (:data:`RECORDED` sources) and ``acoustic`` has sound weights; otherwise
     ``result`` as it is, and a note when the blend was possible but could not be done."""
-    if audio is None or source not in RECORDED or method != "unit" or selection != "search":
+    if not blends_sound(audio, source, method, selection):
         return result, None
     if acoustic is None:
         return result, ("the face follows the phones only: " + (
